@@ -1,0 +1,17 @@
+"""Plants: batched, differentiable Euler-Lagrange systems (paper Eq. 1-2) and the cart-pole."""
+
+from slvsc_torch.plants.base import EulerLagrangePlant
+from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
+from slvsc_torch.plants.integrators import INTEGRATORS, get_integrator
+
+PLANTS = {"cartpole": CartPole}
+
+__all__ = [
+    "INTEGRATORS",
+    "PLANTS",
+    "THETA_LIMIT",
+    "Y_LIMIT",
+    "CartPole",
+    "EulerLagrangePlant",
+    "get_integrator",
+]

@@ -1,0 +1,103 @@
+"""Euler-Lagrange plant ``D(q) q'' + C(q, q') q' + phi(q) = u``, paper Eq. (1)-(2) and (7c).
+
+A plant is a set of pure tensor functions of the state ``x = (x1, x2) = (q, q')`` (concatenated on the
+last axis) and the actuator command ``a``: any leading batch shape, float32 or float64, CPU or CUDA,
+no Python loop over the batch, differentiable end to end (back-propagation through many steps works).
+
+The feasible set Omega of Eq. (7) is expressed by an input map ``u = B a``: the paper's cart-pole of
+Eq. (22) uses ``B = [1, 1]^T`` (one force F on both rows), and an unactuated joint (the paper's
+``u1 = 0`` example) is a zero row of ``B``.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from slvsc_torch.plants.integrators import get_integrator
+
+
+class EulerLagrangePlant:
+    """Base class for sampled Euler-Lagrange plants, paper Eq. (1), (2) and (7c).
+
+    Subclasses give ``n_coords``, ``input_matrix`` (``B``, shape ``(n, m)``) and the terms
+    ``mass_matrix`` (``D(q)``), ``velocity_forces`` (``C(q, q') q'``) and ``potential_forces``
+    (``phi(q)``). They may override ``accelerations`` with a closed form; the generic one solves
+    ``D q'' = u - C q' - phi``.
+
+    Eq. (2) of the paper prints ``x2' = -D^{-1}(u + C x2 + phi)``, which contradicts Eq. (1); this
+    class follows Eq. (1), ``x2' = D^{-1}(u - C x2 - phi)``.
+    """
+
+    n_coords: int
+    coordinate_names: tuple[str, ...] = ()
+
+    def __init__(self, tau: float = 0.02, integrator: str = "euler", substeps: int = 1) -> None:
+        if not tau > 0:
+            raise ValueError(f"tau={tau!r} is not allowed; the sampling period must be > 0 s")
+        if int(substeps) != substeps or substeps < 1:
+            raise ValueError(f"substeps={substeps!r} is not allowed; it must be an integer >= 1")
+        self.tau = float(tau)
+        self.substeps = int(substeps)
+        self.integrator_name = integrator
+        self._integrate = get_integrator(integrator)
+
+    # --- Eq. (1) terms -------------------------------------------------------------------------
+    @property
+    def input_matrix(self) -> torch.Tensor:
+        """``B`` of shape ``(n_coords, n_inputs)``: ``u = B a`` defines Omega (Section 2)."""
+        raise NotImplementedError
+
+    @property
+    def n_inputs(self) -> int:
+        return self.input_matrix.shape[-1]
+
+    def mass_matrix(self, q: torch.Tensor) -> torch.Tensor:
+        """Inertia matrix ``D(q)``, shape ``(..., n, n)``."""
+        raise NotImplementedError
+
+    def coriolis_matrix(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+        """``C(q, q')``, shape ``(..., n, n)`` (Coriolis and friction terms)."""
+        raise NotImplementedError
+
+    def velocity_forces(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+        """The product ``C(q, q') q'``; override where ``C`` alone is singular (0/0 friction)."""
+        return (self.coriolis_matrix(q, qd) @ qd.unsqueeze(-1)).squeeze(-1)
+
+    def potential_forces(self, q: torch.Tensor) -> torch.Tensor:
+        """Conservative force ``phi(q)``, shape ``(..., n)``."""
+        raise NotImplementedError
+
+    def generalized_force(self, a: torch.Tensor) -> torch.Tensor:
+        """``u = B a``: actuator command ``(..., m)`` to generalized force ``(..., n)``."""
+        B = self.input_matrix.to(dtype=a.dtype, device=a.device)
+        return a @ B.transpose(-1, -2)
+
+    # --- Eq. (2) ---------------------------------------------------------------------------------
+    def el_accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """``q'' = D(q)^{-1} (u - C(q, q') q' - phi(q))`` by a batched linear solve."""
+        rhs = self.generalized_force(a) - self.velocity_forces(q, qd) - self.potential_forces(q)
+        return torch.linalg.solve(self.mass_matrix(q), rhs)
+
+    def accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """Generalized accelerations ``q''``; the generic Euler-Lagrange solve unless overridden."""
+        return self.el_accelerations(q, qd, a)
+
+    def dynamics(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """Continuous-time state derivative ``x' = (q', q'')`` for the command ``a``, Eq. (2)."""
+        n = self.n_coords
+        q, qd = x[..., :n], x[..., n:]
+        return torch.cat((qd, self.accelerations(q, qd, a)), dim=-1)
+
+    def step(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """State after one sampling period ``tau`` with ``a`` held constant (Eq. 7c)."""
+        a = a.to(dtype=x.dtype)
+        h = self.tau / self.substeps
+        for _ in range(self.substeps):
+            x = self._integrate(lambda z: self.dynamics(z, a), x, h, self.n_coords)
+        return x
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(tau={self.tau}, integrator={self.integrator_name!r}, "
+            f"substeps={self.substeps})"
+        )
