@@ -1,0 +1,63 @@
+"""Modules that hold one independent set of weights per learner (leading axis ``N``).
+
+Inputs carry the learner axis first, ``(N, *batch, features)``; every weight tensor is ``(N, ...)``.
+Summing per-learner losses and taking one autograd gradient therefore gives each learner exactly its
+own gradient, so N learners train in one tensor program with no Python loop over them.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from slvsc_torch import rng
+
+
+def per_learner(w: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+    """View ``w`` of shape ``(N, *rest)`` so that it broadcasts against ``like`` ``(N, *batch, ...)``."""
+    extra = max(like.dim() - w.dim(), 0)
+    return w.view(w.shape[0], *([1] * extra), *w.shape[1:])
+
+
+class LearnerModule(nn.Module):
+    """Base for batched-over-learners models: per-learner initialization and selection."""
+
+    def __init__(self, n_learners: int, **hparams) -> None:
+        super().__init__()
+        self.n_learners = int(n_learners)
+        self.hparams = dict(hparams)
+
+    def init_parameters(self, seed: int, learner_ids: torch.Tensor, stream: int, std: float) -> None:
+        """Draw every weight from N(0, std^2) with the counter-based RNG.
+
+        Learner ``i``'s initial weights depend only on ``(seed, i)``, not on how many learners run.
+        """
+        with torch.no_grad():
+            for k, (_, p) in enumerate(sorted(self.named_parameters())):
+                n_per = p[0].numel()
+                counter = torch.arange(n_per, device=p.device).view(1, -1)
+                draw = rng.normal(seed, learner_ids.view(-1, 1).to(p.device), counter, stream + 16 * k)
+                p.copy_(std * draw.view(p.shape).to(p.dtype))
+
+    def select(self, learners: torch.Tensor | list[int]) -> LearnerModule:
+        """A copy holding only the given learners' weights (in that order)."""
+        idx = torch.as_tensor(learners, dtype=torch.long)
+        new = type(self)(len(idx), **self.hparams)
+        new.load_state_dict({k: v[idx.to(v.device)].clone() for k, v in self.state_dict().items()})
+        return new.to(next(iter(self.state_dict().values())).device) if self.state_dict() else new
+
+
+class BatchedMLP(LearnerModule):
+    """One hidden tanh layer per learner: ``w2 . tanh(W1 z + b1) + b2`` (scalar output)."""
+
+    def __init__(self, n_learners: int, in_dim: int, hidden: int) -> None:
+        super().__init__(n_learners, in_dim=in_dim, hidden=hidden)
+        self.W1 = nn.Parameter(torch.zeros(n_learners, hidden, in_dim))
+        self.b1 = nn.Parameter(torch.zeros(n_learners, hidden))
+        self.w2 = nn.Parameter(torch.zeros(n_learners, hidden))
+        self.b2 = nn.Parameter(torch.zeros(n_learners))
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        pre = torch.einsum("n...i,nhi->n...h", z, self.W1) + per_learner(self.b1, z)
+        h = torch.tanh(pre)
+        return (h * per_learner(self.w2, z)).sum(-1) + per_learner(self.b2, z[..., 0])

@@ -1,0 +1,97 @@
+"""The self-learning variable structure controller: surface, critic, action model, output map."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from slvsc_torch.control.batched import LearnerModule
+from slvsc_torch.control.omega import OutputMap
+from slvsc_torch.control.surface import sliding_surface
+
+
+class SelfLearningController(nn.Module):
+    """Critic ``J(x, u; Wc)`` and action model ``u(x; Wa)`` for ``N`` learners (Section 4.2).
+
+    States are ``(N, *batch, 2n)``; actions ``(N, *batch, 1)`` in newtons. With ``actor=None`` the
+    action is the greedy ``argmin_{u in Omega} J(x, u)`` of Eq. (14), scored exactly over the finite
+    Omega.
+    """
+
+    def __init__(
+        self,
+        critic: LearnerModule,
+        actor: LearnerModule | None,
+        output_map: OutputMap,
+        c0: float,
+        delta: torch.Tensor | list[float],
+    ) -> None:
+        super().__init__()
+        self.critic, self.actor, self.output_map = critic, actor, output_map
+        self.c0 = float(c0)
+        self.register_buffer("delta", torch.as_tensor(delta, dtype=torch.float32).clone())
+
+    @property
+    def n_learners(self) -> int:
+        return self.critic.n_learners
+
+    @property
+    def force_mag(self) -> float:
+        return self.output_map.force_mag
+
+    def observe(self, x: torch.Tensor, kind: str) -> torch.Tensor:
+        """What a model sees: ``z = s / delta`` (Eq. 3 normalized by Eq. 5's band) or raw ``x``."""
+        if kind == "x":
+            return x
+        return sliding_surface(x, self.c0) / self.delta.to(x.dtype)
+
+    def J(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """Critic value ``J(x, u; Wc)``, shape ``(N, *batch)``."""
+        return self.critic(self.observe(x, self.critic.obs), u / self.force_mag)
+
+    def pre_action(self, x: torch.Tensor) -> torch.Tensor:
+        """The action model's output ``v`` before the map into Omega."""
+        return self.actor(self.observe(x, self.actor.obs))
+
+    def action(self, x: torch.Tensor) -> torch.Tensor:
+        """``u(x; Wa)`` in Omega with the straight-through gradient path to ``Wa`` (Eq. 18)."""
+        return self.output_map(self.pre_action(x)).unsqueeze(-1)
+
+    @torch.no_grad()
+    def act(self, x: torch.Tensor) -> torch.Tensor:
+        """The force applied at ``x``: the action model's, or greedy Eq. (14) without one."""
+        if self.actor is None:
+            return self.greedy_action(x)
+        return self.output_map.hard(self.pre_action(x)).unsqueeze(-1)
+
+    @torch.no_grad()
+    def greedy_action(self, x: torch.Tensor) -> torch.Tensor:
+        """``argmin_{u in Omega} J(x, u)``, Eq. (14), by scoring every element of Omega."""
+        omega = self.output_map.elements(x)
+        scores = torch.stack([self.J(x, torch.full_like(x[..., :1], w)) for w in omega.tolist()], -1)
+        return omega[scores.argmin(-1)].unsqueeze(-1)
+
+    def select(self, learner: int) -> SelfLearningController:
+        """A controller holding only learner ``learner``'s weights (``N = 1``)."""
+        actor = None if self.actor is None else self.actor.select([learner])
+        return SelfLearningController(
+            self.critic.select([learner]), actor, self.output_map, self.c0, self.delta.cpu()
+        ).to(self.delta.device)
+
+
+class FrozenController:
+    """A learned controller with fixed weights (end of Section 4.2): a plain callable ``x -> a``.
+
+    Maps plant states ``(..., 2n)`` to forces ``(..., 1)``, with no learning and no autograd graph.
+    """
+
+    def __init__(self, controller: SelfLearningController) -> None:
+        if controller.n_learners != 1:
+            raise ValueError(
+                f"a FrozenController holds one learner, got {controller.n_learners}; use select(i)"
+            )
+        self.controller = controller.eval().requires_grad_(False)
+
+    @torch.no_grad()
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        return self.controller.act(x.unsqueeze(0)).squeeze(0)

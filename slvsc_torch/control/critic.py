@@ -1,0 +1,78 @@
+"""Critic models ``J(x, u; Wc)`` of Section 4.2, batched over learners.
+
+Each critic sees either the normalized sliding variables ``z = s / delta`` (``obs = "s"``) or the raw
+state (``obs = "x"``), and the normalized action ``u / F``.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from slvsc_torch.control.batched import BatchedMLP, LearnerModule, per_learner
+from slvsc_torch.control.features import RBFGrid, action_product
+
+
+class LinearCritic(LearnerModule):
+    """Linear in its weights: ``J = Wc . [psi(z), psi(z) u/F]`` with ``psi`` Gaussian RBFs of ``z``.
+
+    The product term lets ``dJ/du = Wc_u . psi(z) / F`` change sign across states, so the critic can
+    say which of the two forces is cheaper where; a critic linear in raw ``(x, u)`` cannot (see
+    ``RawLinearCritic``).
+    """
+
+    obs = "s"
+
+    def __init__(self, n_learners: int, dim: int, centers: int = 7, span: float = 3.0) -> None:
+        super().__init__(n_learners, dim=dim, centers=centers, span=span)
+        self.features = RBFGrid(dim, centers, span)
+        self.W = nn.Parameter(torch.zeros(n_learners, 2 * self.features.n_features))
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        phi = action_product(self.features(obs), u)
+        return (phi * per_learner(self.W, phi)).sum(-1)
+
+
+class RawLinearCritic(LearnerModule):
+    """The paper's literal reading: ``J = Wc . [x, u/F, 1]``.
+
+    Its minimizing action ``sign(-Wc_u)`` is the same in every state, so it cannot teach the action
+    model a feedback law; kept so that this reading can be measured.
+    """
+
+    obs = "x"
+
+    def __init__(self, n_learners: int, state_dim: int) -> None:
+        super().__init__(n_learners, state_dim=state_dim)
+        self.W = nn.Parameter(torch.zeros(n_learners, state_dim + 2))
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        phi = torch.cat((obs, u, torch.ones_like(u)), dim=-1)
+        return (phi * per_learner(self.W, phi)).sum(-1)
+
+
+class MLPCritic(LearnerModule):
+    """A one-hidden-layer tanh network on ``(z, u/F)`` (the nonlinear option)."""
+
+    obs = "s"
+
+    def __init__(self, n_learners: int, dim: int, hidden: int = 6) -> None:
+        super().__init__(n_learners, dim=dim, hidden=hidden)
+        self.net = BatchedMLP(n_learners, dim + 1, hidden)
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        return self.net(torch.cat((obs, u), dim=-1))
+
+
+CRITICS = {"linear": LinearCritic, "raw": RawLinearCritic, "mlp": MLPCritic}
+
+
+def build_critic(name: str, n_learners: int, n_coords: int, **kwargs) -> LearnerModule:
+    """Critic by name: ``"linear"`` (RBF x action, default), ``"raw"`` (paper-literal) or ``"mlp"``."""
+    if name == "linear":
+        return LinearCritic(n_learners, n_coords, kwargs["centers"], kwargs["span"])
+    if name == "raw":
+        return RawLinearCritic(n_learners, 2 * n_coords)
+    if name == "mlp":
+        return MLPCritic(n_learners, n_coords, kwargs["hidden"])
+    raise ValueError(f"critic={name!r} is not known; allowed: {sorted(CRITICS)}")

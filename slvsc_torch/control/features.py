@@ -1,0 +1,50 @@
+"""Fixed feature maps for linearly parameterized critics and action models (Section 4.2, 5.2).
+
+The paper says only that both models are "linearly parameterized". A critic that is linear in the
+raw ``(x, u)`` has ``dJ/du`` equal to one constant weight, so its minimizing action is the same in
+every state and it cannot teach the action model a feedback law; the features here make the action
+term state dependent instead (``psi(s) * u``), while keeping ``J`` linear in its weights.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class RBFGrid(nn.Module):
+    """Gaussian radial basis functions on a regular grid over normalized sliding variables.
+
+    ``z = s / delta`` (the band of Eq. 5 is ``|z_i| < 1``) is clamped to ``[-span, span]`` so that a
+    state far outside the grid keeps the features of the nearest edge rather than all features
+    vanishing (which would make a far state look as cheap as J = 0). Centers: ``centers`` per
+    dimension, evenly spaced on ``[-span, span]``; width: the spacing. Output: ``centers ** dim``
+    features, the product of one-dimensional Gaussians.
+    """
+
+    def __init__(self, dim: int, centers: int = 7, span: float = 3.0) -> None:
+        super().__init__()
+        if centers < 2:
+            raise ValueError(f"centers={centers!r} is not allowed; it must be an integer >= 2")
+        if not span > 0:
+            raise ValueError(f"span={span!r} is not allowed; it must be > 0")
+        self.dim, self.centers, self.span = dim, centers, float(span)
+        self.register_buffer("grid", torch.linspace(-span, span, centers), persistent=False)
+        self.inv_two_sigma2 = 1.0 / (2.0 * (2.0 * span / (centers - 1)) ** 2)
+
+    @property
+    def n_features(self) -> int:
+        return self.centers**self.dim
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        z = z.clamp(-self.span, self.span)
+        g = torch.exp(-((z.unsqueeze(-1) - self.grid.to(z.dtype)) ** 2) * self.inv_two_sigma2)
+        out = g[..., 0, :]
+        for d in range(1, self.dim):
+            out = (out.unsqueeze(-1) * g[..., d, :].unsqueeze(-2)).flatten(-2)
+        return out
+
+
+def action_product(psi: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """``[psi, psi * u]``: features whose action term depends on the state; ``u`` shape ``(..., 1)``."""
+    return torch.cat((psi, psi * u), dim=-1)

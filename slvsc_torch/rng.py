@@ -1,0 +1,49 @@
+"""Counter-based random numbers: each draw is a hash of (seed, learner, counter, stream).
+
+Learner ``i``'s random numbers (initial weights, initial and reset states, evaluation starts) then do
+not depend on how many learners run beside it, nor on the order of draws, and a run resumed from a
+checkpoint draws exactly what the uninterrupted run would have drawn. The hash is MurmurHash3's 32-bit
+finalizer on int64 tensors, with multiplications split so that no intermediate overflows.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+_MASK = 0xFFFFFFFF
+
+
+def _mul32(h: torch.Tensor, c: int) -> torch.Tensor:
+    lo, hi = c & 0xFFFF, c >> 16
+    return (h * lo + (((h * hi) & 0xFFFF) << 16)) & _MASK
+
+
+def _fmix32(h: torch.Tensor) -> torch.Tensor:
+    h = h ^ (h >> 16)
+    h = _mul32(h, 0x85EBCA6B)
+    h = h ^ (h >> 13)
+    h = _mul32(h, 0xC2B2AE35)
+    return h ^ (h >> 16)
+
+
+def hash_uint32(seed: int, learner: torch.Tensor, counter: torch.Tensor, stream: int) -> torch.Tensor:
+    """A 32-bit hash (as int64) of its four arguments, elementwise over broadcast shapes."""
+    h = _fmix32(torch.as_tensor(seed & _MASK, dtype=torch.int64, device=learner.device) ^ 0x9E3779B9)
+    h = _fmix32(h ^ (learner.to(torch.int64) & _MASK))
+    h = _fmix32(h ^ (counter.to(torch.int64) & _MASK))
+    return _fmix32(h ^ (stream & _MASK))
+
+
+def uniform(seed, learner, counter, stream, dtype=torch.float32) -> torch.Tensor:
+    """Uniform numbers in [0, 1) with 24 random bits, one per broadcast element."""
+    return (hash_uint32(seed, learner, counter, stream) >> 8).to(dtype) * (1.0 / (1 << 24))
+
+
+def normal(seed, learner, counter, stream, dtype=torch.float32) -> torch.Tensor:
+    """Standard normal numbers by Box-Muller on two independent uniform streams."""
+    u1 = uniform(seed, learner, counter, 2 * stream + 1, torch.float64)
+    u2 = uniform(seed, learner, counter, 2 * stream + 2, torch.float64)
+    r = torch.sqrt(-2.0 * torch.log1p(-u1))
+    return (r * torch.cos(2.0 * math.pi * u2)).to(dtype)
