@@ -67,8 +67,11 @@ class Trainer:
             self.seed, self.learner_ids, counter, self.init_half_width, STREAM_INIT, self.dtype
         )
 
-    def learn_step(self, record: bool = False) -> dict[str, torch.Tensor] | None:
-        """One sampling step for every learner: act, step the plant, learn, restart failures."""
+    def learn_step(self, record: bool = False, learn: bool = True) -> dict[str, torch.Tensor] | None:
+        """One sampling step for every learner: act, step the plant, learn, restart failures.
+
+        ``learn=False`` runs the same step with the weights left as they are (the untrained baseline).
+        """
         ctrl = self.controller
         x = self.x
         u = ctrl.act(x)
@@ -78,7 +81,11 @@ class Trainer:
         x_next = torch.where(finite, x_next, x)  # a non-finite state is a failure; it never reaches Wc
         s_next, U_next = transition_cost(x_next, ctrl.c0, ctrl.delta)
         U_next = torch.where(failed, torch.ones_like(U_next), U_next)
-        stats = self.adhdp.update(x, u, x_next, U_next, failed)
+        if learn:
+            stats = self.adhdp.update(x, u, x_next, U_next, failed)
+        else:
+            zeros = torch.zeros_like(U_next)
+            stats = {"J": self.controller.J(x, u), "e_c": zeros, "e_a": zeros}
         self.step_count += 1
         self.failures += failed.long()
         restart = self._fresh(torch.full_like(self.learner_ids, self.step_count))
