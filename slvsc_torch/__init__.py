@@ -1,3 +1,16 @@
-"""slvsc_torch: self-learning variable structure control (Li et al., Sensors 2012) in PyTorch."""
+"""slvsc_torch: self-learning variable structure control (Li et al., Sensors 2012) in PyTorch.
+
+The public surface is small: ``slvsc_torch.plants`` (batched Euler-Lagrange plants, the cart-pole),
+``slvsc_torch.control`` (surface, utility, critic and action models), ``slvsc_torch.learning`` (the
+online rule and the batched trainer), ``slvsc_torch.evaluation`` (the protocol) and
+``load_controller(path, learner=0)``, a frozen controller from a checkpoint.
+"""
 
 __version__ = "0.1.0"
+
+
+def load_controller(path, learner: int = 0, device: str = "cpu"):
+    """Learner ``learner``'s frozen controller from a checkpoint: ``x (..., 4) -> a (..., 1)``."""
+    from slvsc_torch.build import load_controller as _load
+
+    return _load(path, learner, device)

@@ -85,7 +85,8 @@ class Trainer:
             stats = self.adhdp.update(x, u, x_next, U_next, failed)
         else:
             zeros = torch.zeros_like(U_next)
-            stats = {"J": self.controller.J(x, u), "e_c": zeros, "e_a": zeros}
+            with torch.no_grad():
+                stats = {"J": self.controller.J(x, u), "e_c": zeros, "e_a": zeros}
         self.step_count += 1
         self.failures += failed.long()
         restart = self._fresh(torch.full_like(self.learner_ids, self.step_count))

@@ -1,0 +1,8 @@
+# v = Wa . psi(s/delta); u = +F if v >= 0 else -F, straight-through gradient of F tanh(v).
+name: linear
+output: bang_bang    # bang_bang | tanh
+gradient: tanh       # tanh | identity
+centers: 7
+span: 3.0
+init_std: 0.1
+cycles: 1

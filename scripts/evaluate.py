@@ -1,0 +1,46 @@
+"""Evaluate a checkpoint's frozen controllers with the protocol; print the metrics as JSON.
+
+    python scripts/evaluate.py checkpoint=outputs/.../checkpoints/last.pt
+    python scripts/evaluate.py checkpoint=PATH eval.episodes=100 plant.m=0.2   # robustness
+
+The checkpoint's own config is used, with the explicit overrides on top; a checkpoint trained on
+another plant or model shape than the config asks for is refused with one line.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _cli import explicit_override_keys, fail  # noqa: E402
+
+from slvsc_torch.config import ConfigError, validate  # noqa: E402
+from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
+from slvsc_torch.runner import check_compatible, evaluate_checkpoint, merge_overrides  # noqa: E402
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")
+def main(cfg: DictConfig) -> None:
+    try:
+        composed = OmegaConf.to_container(cfg, resolve=True)
+        path = composed.pop("checkpoint")
+        if not path:
+            raise ConfigError("checkpoint=None is not allowed; give checkpoint=PATH to a last.pt file")
+        validate(composed)
+        saved = load_checkpoint(path)["config"]
+        keys = [k for k in explicit_override_keys() if k != "checkpoint"]
+        merged = merge_overrides(saved, composed, keys)
+        check_compatible(saved, merged, path, allowed=())
+        metrics = evaluate_checkpoint(validate(merged), path)
+    except (ConfigError, CheckpointError) as exc:
+        fail(str(exc))
+    print(json.dumps(metrics))
+
+
+if __name__ == "__main__":
+    main()

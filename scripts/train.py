@@ -1,0 +1,55 @@
+"""Train self-learning variable structure controllers (the main job).
+
+    python scripts/train.py                                   # Section 5.2 defaults, 1000 learners
+    python scripts/train.py learners=256 gamma=0.9 critic=mlp
+    python scripts/train.py -m seed=0,1,2 critic=linear,mlp   # Hydra multirun
+    python scripts/train.py resume=outputs/.../checkpoints/last.pt
+
+The run directory (Hydra's output dir) gets .hydra/, tensorboard/, checkpoints/last.pt, metrics.json
+and states.png; metrics are also printed as JSON on stdout.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _cli import explicit_override_keys, fail  # noqa: E402
+
+from slvsc_torch.config import ConfigError, validate  # noqa: E402
+from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
+from slvsc_torch.runner import RESUMABLE, Interrupted, check_compatible, merge_overrides, train  # noqa: E402
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+def main(cfg: DictConfig) -> None:
+    out_dir = HydraConfig.get().runtime.output_dir
+    try:
+        composed = OmegaConf.to_container(cfg, resolve=True)
+        conf = validate(composed)
+        if conf.resume:
+            saved = load_checkpoint(conf.resume)["config"]
+            merged = merge_overrides(saved, composed, explicit_override_keys(), allowed=RESUMABLE)
+            conf = validate(merged)
+            check_compatible(saved, merged, conf.resume)
+        metrics = train(conf, out_dir)
+    except (ConfigError, CheckpointError) as exc:
+        fail(str(exc))
+    except Interrupted as exc:
+        print(
+            f"interrupted by {exc}: checkpoint written to {Path(out_dir) / 'checkpoints' / 'last.pt'}; "
+            f"continue with resume=<that path>",
+            file=sys.stderr,
+        )
+        sys.exit(128 + exc.signum)
+    print(json.dumps(metrics))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,253 @@
+"""A training run end to end: config -> plant and models -> learning loop -> metrics, logs, checkpoints.
+
+This is the wiring behind ``scripts/train.py`` and ``scripts/evaluate.py``; the learning step itself
+(``slvsc_torch.learning``) knows nothing about files or TensorBoard.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of, run_evaluation
+from slvsc_torch.config import Config, ConfigError, to_dict
+from slvsc_torch.control.controller import FrozenController
+from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from slvsc_torch.io.plots import save_states_png, states_figure
+from slvsc_torch.io.tensorboard import TensorBoardLogger
+
+# Fields that may differ between a checkpoint and the run that continues or evaluates it.
+RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads")
+SHAPE_FIELDS = ("plant.name", "critic.name", "critic.centers", "critic.hidden", "actor.name")
+SHAPE_FIELDS += ("actor.centers", "actor.hidden", "learners")
+
+
+class Interrupted(Exception):
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextmanager
+def _stop_on_signals(flag: dict):
+    """SIGINT/SIGTERM set a flag that the loop checks between steps (so a checkpoint can be written)."""
+
+    def handler(signum, frame):
+        flag["signum"] = signum
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def _get(d: dict, dotted: str):
+    for part in dotted.split("."):
+        d = d[part]
+    return d
+
+
+def check_compatible(saved: dict, wanted: dict, path: str, allowed=RESUMABLE) -> None:
+    """A checkpoint trained on another plant or model shape than ``wanted`` is one clear error."""
+    for key in SHAPE_FIELDS:
+        a, b = _get(saved, key), _get(wanted, key)
+        if a != b and key.split(".")[0] not in allowed:
+            raise CheckpointError(
+                f"checkpoint={path!r} was trained with {key}={a!r} but the config asks for {key}={b!r}"
+            )
+
+
+def merge_overrides(saved: dict, composed: dict, explicit: list[str], allowed=None) -> dict:
+    """The checkpoint's config with the user's explicit overrides (top-level keys or dotted paths)."""
+    merged = json.loads(json.dumps(saved))
+    for key in explicit:
+        head, _, rest = key.partition(".")
+        if head not in composed:
+            continue
+        if allowed is not None and head not in allowed and _get(saved, key) != _get(composed, key):
+            raise ConfigError(
+                f"{key}={_get(composed, key)!r} differs from the checkpoint's {_get(saved, key)!r}; "
+                f"only {list(allowed)} may change when continuing a run"
+            )
+        if not rest:
+            merged[head] = composed[head]
+        else:
+            node = merged
+            parts = key.split(".")
+            for p in parts[:-1]:
+                node = node[p]
+            node[parts[-1]] = _get(composed, key)
+    return merged
+
+
+def _progress(cfg: Config, total: int, initial: int):
+    return tqdm(
+        total=total,
+        initial=initial,
+        disable=not (cfg.log.progress and sys.stderr.isatty()),
+        unit="step",
+        desc="learning",
+    )
+
+
+def train(cfg: Config, out_dir: str | Path) -> dict:
+    """Learn for ``cfg.learn_s``, freeze, evaluate; write checkpoints, TensorBoard, metrics and plot.
+
+    Returns the metrics. Raises ``Interrupted`` after writing a checkpoint on SIGINT/SIGTERM.
+    """
+    out_dir = Path(out_dir)
+    ckpt_path = out_dir / "checkpoints" / "last.pt"
+    torch.set_num_threads(cfg.threads)
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
+    plant = build_plant(cfg)
+    controller = build_controller(cfg)
+    trainer = build_trainer(cfg, plant, controller)
+    n_steps = int(round(cfg.learn_s / plant.tau))
+    ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
+    dtype = dtype_of(cfg)
+    trajectory = torch.zeros(n_steps + 1, trainer.x.shape[-1], dtype=dtype, device=cfg.device)
+    wall_before = 0.0
+    if cfg.resume:
+        data = load_checkpoint(cfg.resume, map_location=cfg.device)
+        check_compatible(data["config"], to_dict(cfg), cfg.resume)
+        trainer.load_state_dict(data["trainer"])
+        saved = data["trajectory"].to(cfg.device, dtype)
+        k = min(saved.shape[0], trajectory.shape[0])
+        trajectory[:k] = saved[:k]
+        wall_before = float(data.get("learn_wall_s", 0.0))
+        if "torch_rng" in data:
+            torch.set_rng_state(data["torch_rng"])
+    else:
+        trajectory[0] = trainer.x[0]
+    logger = TensorBoardLogger(out_dir / "tensorboard") if cfg.log.tensorboard else None
+
+    def checkpoint(learn_wall_s: float) -> None:
+        save_checkpoint(
+            ckpt_path,
+            {
+                "config": to_dict(cfg),
+                "trainer": trainer.state_dict(),
+                "step": trainer.step_count,
+                "trajectory": trajectory[: trainer.step_count + 1].cpu(),
+                "learn_wall_s": learn_wall_s,
+                "torch_rng": torch.get_rng_state(),
+            },
+        )
+
+    flag: dict = {}
+    t0 = time.perf_counter()
+    with _stop_on_signals(flag), _progress(cfg, n_steps, trainer.step_count) as bar:
+        while trainer.step_count < n_steps:
+            if "signum" in flag:
+                checkpoint(wall_before + time.perf_counter() - t0)
+                if logger:
+                    logger.close()
+                raise Interrupted(flag["signum"])
+            record = logger is not None and trainer.step_count % cfg.log.every_steps == 0
+            stats = trainer.learn_step(record=record, learn=cfg.learning)
+            trajectory[trainer.step_count] = trainer.x[0]
+            if stats is not None:
+                logger.log_step(trainer.step_count, stats, trainer.failures)
+            if trainer.step_count % ckpt_every == 0 and trainer.step_count < n_steps:
+                checkpoint(wall_before + time.perf_counter() - t0)
+            bar.update(1)
+    learn_wall = wall_before + time.perf_counter() - t0
+    checkpoint(learn_wall)
+
+    t1 = time.perf_counter()
+    result = run_evaluation(cfg, plant, controller)
+    eval_wall = time.perf_counter() - t1
+    figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
+
+    learn_steps = trainer.step_count
+    metrics = {
+        **result.summary(),
+        "failures_mean": float(trainer.failures.double().mean()),
+        "learn_steps": learn_steps,
+        "wall_s": learn_wall + eval_wall,
+        "learn_wall_s": learn_wall,
+        "eval_wall_s": eval_wall,
+        "learner_steps_per_s": cfg.learners * learn_steps / learn_wall if learn_wall > 0 else 0.0,
+        "diverged": int(trainer.adhdp.diverged.sum()),
+        "seed": cfg.seed,
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    save_states_png(
+        out_dir / "states.png",
+        figure_traj.cpu(),
+        plant.tau,
+        cfg.learn_s,
+        cfg.eval.theta_band,
+        cfg.failure.limits,
+    )
+    if logger:
+        fig = states_figure(
+            figure_traj.cpu(), plant.tau, cfg.learn_s, cfg.eval.theta_band, cfg.failure.limits
+        )
+        logger.log_figure("figures/states", fig, learn_steps)
+        logger.log_hparams(
+            _flat_hparams(to_dict(cfg)),
+            {f"final/{k}": _scalar(v) for k, v in metrics.items() if _scalar(v) is not None},
+        )
+        logger.close()
+    return metrics
+
+
+def _scalar(v):
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def _flat_hparams(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flat_hparams(v, key + "."))
+        else:
+            out[key] = v if v is not None else "null"
+    return out
+
+
+@torch.no_grad()
+def _figure_trajectory(cfg, plant, controller, learning_traj):
+    """Figure 2: learner 0's states while learning, then frozen from where learning ended."""
+    frozen = FrozenController(controller.select(0))
+    x = learning_traj[-1]
+    steps = int(round(cfg.eval.episode_s / plant.tau))
+    out = [learning_traj]
+    for _ in range(steps):
+        x = plant.step(x, frozen(x))
+        out.append(x.unsqueeze(0))
+    return torch.cat(out)
+
+
+def evaluate_checkpoint(cfg: Config, path: str) -> dict:
+    """The evaluation protocol on a checkpoint's frozen controllers; ``cfg`` gives the protocol."""
+    torch.set_num_threads(cfg.threads)
+    data = load_checkpoint(path, map_location=cfg.device)
+    plant = build_plant(cfg)
+    controller = build_controller(cfg, init=False)
+    try:
+        controller.load_state_dict(data["trainer"]["controller"])
+    except (RuntimeError, KeyError) as exc:
+        raise CheckpointError(
+            f"checkpoint={path!r} does not match the config: {str(exc).splitlines()[0]}"
+        ) from None
+    t0 = time.perf_counter()
+    result = run_evaluation(cfg, plant, controller)
+    return {
+        **result.summary(),
+        "eval_wall_s": time.perf_counter() - t0,
+        "checkpoint": str(path),
+        "learn_steps": int(data["step"]),
+    }
