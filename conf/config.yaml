@@ -24,7 +24,7 @@ surface:
   delta: [2.0, 24.0]
 
 failure:
-  limits: [0.20943951023931953, 2.4, null, null]   # 12 deg, 2.4 m (Barto et al. 1983)
+  limits: [0.20943951023931956, 2.4, null, null]   # 12 deg, 2.4 m (Barto et al. 1983)
   cost: 20.0                                        # 1 / (1 - gamma)
 
 init:

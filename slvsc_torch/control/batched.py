@@ -40,11 +40,14 @@ class LearnerModule(nn.Module):
                 p.copy_(std * draw.view(p.shape).to(p.dtype))
 
     def select(self, learners: torch.Tensor | list[int]) -> LearnerModule:
-        """A copy holding only the given learners' weights (in that order)."""
+        """A copy holding only the given learners' weights (in that order), same dtype and device."""
         idx = torch.as_tensor(learners, dtype=torch.long)
         new = type(self)(len(idx), **self.hparams)
+        ref = next(self.parameters(), None)
+        if ref is not None:
+            new = new.to(device=ref.device, dtype=ref.dtype)
         new.load_state_dict({k: v[idx.to(v.device)].clone() for k, v in self.state_dict().items()})
-        return new.to(next(iter(self.state_dict().values())).device) if self.state_dict() else new
+        return new
 
 
 class BatchedMLP(LearnerModule):

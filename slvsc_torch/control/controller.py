@@ -29,7 +29,9 @@ class SelfLearningController(nn.Module):
         super().__init__()
         self.critic, self.actor, self.output_map = critic, actor, output_map
         self.c0 = float(c0)
-        self.register_buffer("delta", torch.as_tensor(delta, dtype=torch.float32).clone())
+        if not isinstance(delta, torch.Tensor):
+            delta = torch.tensor(delta, dtype=torch.float32)
+        self.register_buffer("delta", delta.detach().clone())
 
     @property
     def n_learners(self) -> int:
@@ -75,8 +77,8 @@ class SelfLearningController(nn.Module):
         """A controller holding only learner ``learner``'s weights (``N = 1``)."""
         actor = None if self.actor is None else self.actor.select([learner])
         return SelfLearningController(
-            self.critic.select([learner]), actor, self.output_map, self.c0, self.delta.cpu()
-        ).to(self.delta.device)
+            self.critic.select([learner]), actor, self.output_map, self.c0, self.delta
+        )
 
 
 class FrozenController:

@@ -1,0 +1,24 @@
+import pytest
+import torch
+
+from slvsc_torch.config import Config, to_dict, validate
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    torch.set_num_threads(1)
+
+
+def small_config(**overrides) -> Config:
+    """A validated config for quick runs: few learners, short learning and evaluation."""
+    data = to_dict(Config())
+    data.update(learners=4, learn_s=0.4, log={"every_steps": 5, "tensorboard": True, "progress": False})
+    data["eval"].update(episodes=2, episode_s=1.0, settle_s=0.5)
+    data["checkpoint"]["every_s"] = 0.1
+    for key, value in overrides.items():
+        node = data
+        *head, last = key.split(".")
+        for part in head:
+            node = node[part]
+        node[last] = value
+    return validate(data)

@@ -1,0 +1,106 @@
+"""The real Hydra configs compose, and every bad value is refused with one line before any work."""
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from slvsc_torch.config import Config, ConfigError, to_dict, validate
+
+CONF = str(Path(__file__).resolve().parents[1] / "conf")
+
+
+def composed(overrides=(), name="config"):
+    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
+        cfg = compose(config_name=name, overrides=list(overrides))
+    data = OmegaConf.to_container(cfg, resolve=True)
+    data.pop("hydra", None)
+    return data
+
+
+def test_default_config_is_section_5_2():
+    cfg = validate(composed())
+    assert (cfg.gamma, cfg.surface.c0, cfg.surface.delta, cfg.plant.tau) == (0.95, 10.0, [2.0, 24.0], 0.02)
+    assert (cfg.lr_critic, cfg.lr_actor, cfg.learn_s, cfg.plant.force_mag) == (0.03, 0.03, 30.0, 10.0)
+
+
+def test_yaml_defaults_agree_with_the_schema_defaults():
+    assert validate(composed()) == Config()
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["critic=mlp", "actor=mlp"],
+        ["critic=raw", "actor=raw"],
+        ["actor=greedy"],
+        ["+experiment=paper"],
+        ["learners=256", "gamma=0.9", "critic=mlp"],
+        ["plant.equations=florian", "plant.integrator=rk4", "plant.substeps=4"],
+    ],
+)
+def test_config_groups_compose_and_validate(overrides):
+    validate(composed(overrides))
+
+
+def test_paper_experiment_selects_the_literal_models():
+    cfg = validate(composed(["+experiment=paper"]))
+    assert (cfg.critic.name, cfg.actor.name, cfg.actor.output) == ("raw", "raw", "bang_bang")
+
+
+def test_evaluate_config_adds_only_the_checkpoint_field():
+    data = composed(name="evaluate")
+    assert data.pop("checkpoint") is None
+    validate(data)
+
+
+BAD = [
+    ("gamma", 1.0, "gamma"),
+    ("gamma", 0.0, "gamma"),
+    ("plant.tau", 0.0, "plant.tau"),
+    ("surface.c0", -1.0, "surface.c0"),
+    ("surface.delta", [2.0, 0.0], "surface.delta[1]"),
+    ("surface.delta", [2.0], "surface.delta"),
+    ("lr_critic", 0.0, "lr_critic"),
+    ("lr_actor", -0.1, "lr_actor"),
+    ("learners", 0, "learners"),
+    ("learn_s", 0.0, "learn_s"),
+    ("plant.integrator", "leapfrog", "plant.integrator"),
+    ("plant.name", "acrobot", "plant.name"),
+    ("plant.equations", "wrong", "plant.equations"),
+    ("critic.name", "transformer", "critic.name"),
+    ("actor.name", "ppo", "actor.name"),
+    ("actor.output", "sigmoid", "actor.output"),
+    ("critic.bellman", "double", "critic.bellman"),
+    ("plant.substeps", 0, "plant.substeps"),
+    ("device", "tpu", "device"),
+    ("eval.episodes", 0, "eval.episodes"),
+    ("eval.settle_s", 60.0, "eval.settle_s"),
+    ("failure.limits", [0.2, 2.4], "failure.limits"),
+    ("init.half_width", [0.1, 0.0, 0.0, -1.0], "init.half_width[3]"),
+    ("learners", "many", "learners"),
+    ("gamma", "high", "gamma"),
+    ("plant.mu_c", -0.1, "plant.mu_c"),
+]
+
+
+@pytest.mark.parametrize(("key", "value", "named"), BAD, ids=[f"{k}={v}" for k, v, _ in BAD])
+def test_a_bad_value_is_one_line_naming_the_field_the_value_and_what_is_allowed(key, value, named):
+    data = to_dict(Config())
+    node = data
+    *head, last = key.split(".")
+    for part in head:
+        node = node[part]
+    node[last] = value
+    with pytest.raises(ConfigError) as info:
+        validate(data)
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith(named) and repr(value).split("[")[0][:4] in message
+    assert "allowed" in message or "must" in message or "needs" in message
+
+
+def test_an_unknown_field_is_refused_with_the_allowed_names():
+    with pytest.raises(ConfigError, match=r"unknown config field 'critic.widht'.*'hidden'"):
+        validate({"critic": {"widht": 3}})

@@ -1,0 +1,140 @@
+"""Runs as users start them: Hydra scripts, run folders, TensorBoard events, sweeps, resume."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+from slvsc_torch.io.checkpoint import load_checkpoint
+from slvsc_torch.runner import train
+from tests.conftest import small_config
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = ["learners=3", "learn_s=0.3", "eval.episodes=1", "eval.episode_s=1.0", "eval.settle_s=0.5"]
+
+
+def run_script(script, *args, check=True):
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / script), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=240,
+    )
+    if check and proc.returncode != 0:
+        raise AssertionError(proc.stderr[-3000:])
+    return proc
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("train") / "run"
+    proc = run_script("train.py", *QUICK, f"hydra.run.dir={out}")
+    return out, json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_a_run_folder_holds_config_logs_checkpoint_metrics_and_figure(run_dir):
+    out, printed = run_dir
+    for name in (".hydra/config.yaml", "checkpoints/last.pt", "metrics.json", "states.png"):
+        assert (out / name).is_file(), name
+    assert any((out / "tensorboard").iterdir())
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics == printed
+    for key in ("success_rate", "success_ci95", "n_learners", "failures_mean", "final_abs_theta_max"):
+        assert key in metrics
+    for key in ("learn_steps", "wall_s", "learner_steps_per_s"):
+        assert metrics[key] > 0
+    assert metrics["n_learners"] == 3 and metrics["learn_steps"] == 15
+
+
+def test_tensorboard_events_read_back_with_the_runs_values(run_dir):
+    out, metrics = run_dir
+    ea = EventAccumulator(str(out / "tensorboard"), size_guidance={"scalars": 0, "images": 0})
+    ea.Reload()
+    tags = ea.Tags()
+    for tag in (
+        "state/theta_mean",
+        "state/theta_learner0",
+        "surface/s1_mean",
+        "cost/U_mean",
+        "critic/J_mean",
+        "losses/e_c_mean",
+        "losses/e_a_mean",
+        "charts/failures_mean",
+    ):
+        assert tag in tags["scalars"], tag
+    assert [e.step for e in ea.Scalars("cost/U_mean")] == [1, 11]  # every log.every_steps=10 steps
+    assert all(0.0 <= e.value <= 1.0 for e in ea.Scalars("cost/U_mean"))
+    assert ea.Scalars("final/success_rate")[-1].value == pytest.approx(metrics["success_rate"])
+    assert ea.Scalars("final/failures_mean")[-1].value == pytest.approx(metrics["failures_mean"])
+    assert "figures/states" in tags["images"]
+    assert "_hparams_/experiment" in ea.summary_metadata  # hparams in the same run folder
+    assert [p.name for p in (out / "tensorboard").iterdir() if p.is_dir()] == []
+
+
+def test_evaluate_prints_the_same_metrics_for_the_checkpoint(run_dir, tmp_path):
+    out, metrics = run_dir
+    proc = run_script(
+        "evaluate.py", f"checkpoint={out / 'checkpoints' / 'last.pt'}", f"hydra.run.dir={tmp_path}"
+    )
+    again = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert again["success_rate"] == metrics["success_rate"]
+    assert again["final_abs_theta_max"] == metrics["final_abs_theta_max"]
+
+
+@pytest.mark.parametrize(
+    ("args", "phrase"),
+    [
+        (["gamma=1.5"], "gamma=1.5 is not allowed"),
+        (["surface.delta=[1.0]"], "surface.delta=[1.0] is not allowed"),
+        (["plant.integrator=leapfrog"], "plant.integrator='leapfrog' is not known"),
+        (["resume=/nonexistent/last.pt"], "does not exist"),
+    ],
+)
+def test_bad_input_to_train_is_one_line_and_a_nonzero_exit(args, phrase, tmp_path):
+    proc = run_script("train.py", *QUICK, *args, f"hydra.run.dir={tmp_path}", check=False)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and phrase in proc.stderr
+    assert not (tmp_path / "checkpoints").exists()  # stopped before any work
+
+
+def test_evaluate_refuses_a_checkpoint_of_another_model_shape(run_dir, tmp_path):
+    out, _ = run_dir
+    ck = out / "checkpoints" / "last.pt"
+    for args, phrase in (
+        ([], "checkpoint=None"),
+        (["critic=mlp"], "critic.name='linear'"),
+        (["learners=5"], "learners=3"),
+    ):
+        extra = args if not args else [f"checkpoint={ck}", *args]
+        proc = run_script("evaluate.py", *extra, f"hydra.run.dir={tmp_path}", check=False)
+        assert proc.returncode == 2 and phrase in proc.stderr, proc.stderr
+        assert proc.stderr.strip().count("\n") == 0
+
+
+def test_a_two_job_multirun_writes_one_metrics_file_per_job(tmp_path):
+    run_script("train.py", "-m", *QUICK, "seed=0,1", f"hydra.sweep.dir={tmp_path}")
+    files = sorted(tmp_path.glob("*/metrics.json"))
+    assert len(files) == 2
+    assert [json.loads(f.read_text())["seed"] for f in files] == [0, 1]
+
+
+def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupted_run_ends(tmp_path):
+    full = small_config(learn_s=0.8)
+    train(full, tmp_path / "full")
+    half = small_config(learn_s=0.4)
+    train(half, tmp_path / "half")
+    resumed = small_config(learn_s=0.8, resume=str(tmp_path / "half" / "checkpoints" / "last.pt"))
+    m_resumed = train(resumed, tmp_path / "resumed")
+    a = load_checkpoint(tmp_path / "full" / "checkpoints" / "last.pt")["trainer"]
+    b = load_checkpoint(tmp_path / "resumed" / "checkpoints" / "last.pt")["trainer"]
+    for key, value in a["controller"].items():
+        assert torch.equal(value, b["controller"][key]), key
+    assert torch.equal(a["x"], b["x"]) and torch.equal(a["failures"], b["failures"])
+    m_full = json.loads((tmp_path / "full" / "metrics.json").read_text())
+    for key in ("success_rate", "final_abs_theta_max", "failures_mean", "learn_steps"):
+        assert m_full[key] == m_resumed[key]
