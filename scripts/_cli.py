@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 
 
 def explicit_override_keys() -> list[str]:
@@ -21,3 +23,25 @@ def fail(message: str, code: int = 2) -> None:
     """A user mistake: one line on stderr, non-zero exit, no traceback."""
     print(f"error: {message}", file=sys.stderr)
     sys.exit(code)
+
+
+def check_parallel_threads(threads: int) -> str | None:
+    """Under the joblib launcher, jobs x threads per job must not exceed the cores; else a message."""
+    hc = HydraConfig.get()
+    return parallel_threads_error(
+        hc.mode == RunMode.MULTIRUN, dict(hc.launcher), threads, os.cpu_count() or 1
+    )
+
+
+def parallel_threads_error(multirun: bool, launcher: dict, threads: int, cores: int) -> str | None:
+    """An oversubscribed core slowed torch's threaded kernels about 20-fold on the 2-core machine."""
+    if not multirun or "joblib" not in str(launcher.get("_target_", "")).lower():
+        return None
+    n_jobs = int(launcher.get("n_jobs", -1))
+    jobs = n_jobs if n_jobs > 0 else max(1, cores + 1 + n_jobs)
+    if jobs * threads > cores:
+        return (
+            f"hydra.launcher.n_jobs={n_jobs} ({jobs} jobs) x threads={threads} is not allowed; "
+            f"jobs x threads must be <= the {cores} cores of this machine"
+        )
+    return None

@@ -20,7 +20,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _cli import explicit_override_keys, fail  # noqa: E402
+from _cli import check_parallel_threads, explicit_override_keys, fail  # noqa: E402
 
 from slvsc_torch.config import ConfigError, validate  # noqa: E402
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
@@ -33,6 +33,9 @@ def main(cfg: DictConfig) -> None:
     try:
         composed = OmegaConf.to_container(cfg, resolve=True)
         conf = validate(composed)
+        oversubscribed = check_parallel_threads(conf.threads)
+        if oversubscribed:
+            raise ConfigError(oversubscribed)
         if conf.resume:
             saved = load_checkpoint(conf.resume)["config"]
             merged = merge_overrides(saved, composed, explicit_override_keys(), allowed=RESUMABLE)

@@ -1,0 +1,180 @@
+"""Nothing lost on interruption, faults contained, sweeps on existing launchers (issue: reliability)."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+
+from slvsc_torch.io.checkpoint import load_checkpoint
+from slvsc_torch.runner import train
+from tests.conftest import small_config
+from tests.test_adhdp import trainer
+from tests.test_runs import QUICK, ROOT, run_script
+
+sys.path.insert(0, str(ROOT / "scripts"))
+from _cli import parallel_threads_error  # noqa: E402
+
+LONG = [
+    "learners=8",
+    "learn_s=40",
+    "checkpoint.every_s=0.5",
+    "eval.episodes=1",
+    "eval.episode_s=1.0",
+    "eval.settle_s=0.5",
+    "log.every_steps=50",
+]
+
+
+def reference(tmp_path):
+    cfg = small_config(
+        learners=8,
+        learn_s=40.0,
+        **{
+            "checkpoint.every_s": 0.5,
+            "eval.episodes": 1,
+            "eval.episode_s": 1.0,
+            "eval.settle_s": 0.5,
+            "log.every_steps": 50,
+        },
+    )
+    metrics = train(cfg, tmp_path / "reference")
+    return load_checkpoint(tmp_path / "reference" / "checkpoints" / "last.pt"), metrics
+
+
+def start_and_kill(tmp_path, sig):
+    out = tmp_path / "killed"
+    proc = subprocess.Popen(
+        [sys.executable, str(ROOT / "scripts" / "train.py"), *LONG, f"hydra.run.dir={out}"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    ckpt = out / "checkpoints" / "last.pt"
+    deadline = time.time() + 120
+    while not ckpt.exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    return proc.returncode, err, ckpt
+
+
+def resume_and_compare(tmp_path, ckpt):
+    saved_step = load_checkpoint(ckpt)["step"]
+    assert 0 < saved_step < 2000, "the kill should land mid-run"
+    out = tmp_path / "resumed"
+    run_script("train.py", f"resume={ckpt}", f"hydra.run.dir={out}")
+    ref, ref_metrics = reference(tmp_path)
+    got = load_checkpoint(out / "checkpoints" / "last.pt")
+    for key, value in ref["trainer"]["controller"].items():
+        assert torch.equal(value, got["trainer"]["controller"][key]), key
+    assert torch.equal(ref["trainer"]["x"], got["trainer"]["x"])
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("success_rate", "failures_mean", "final_abs_theta_max", "learn_steps", "diverged"):
+        assert metrics[key] == ref_metrics[key], key
+
+
+def test_sigterm_writes_a_final_checkpoint_exits_cleanly_and_resumes_bit_for_bit(tmp_path):
+    code, err, ckpt = start_and_kill(tmp_path, signal.SIGTERM)
+    assert code == 128 + signal.SIGTERM
+    assert "Traceback" not in err and "interrupted by SIGTERM" in err
+    resume_and_compare(tmp_path, ckpt)
+
+
+def test_after_kill_9_resume_continues_from_the_last_periodic_checkpoint_bit_for_bit(tmp_path):
+    code, _, ckpt = start_and_kill(tmp_path, signal.SIGKILL)
+    assert code == -signal.SIGKILL
+    assert [p.name for p in ckpt.parent.iterdir()] == ["last.pt"] or ckpt.is_file()
+    resume_and_compare(tmp_path, ckpt)
+
+
+def test_a_non_finite_plant_state_is_a_failure_that_restarts_the_trial_and_spares_the_weights():
+    t = trainer(3)
+    t.x[1, 2] = float("inf")
+    t.learn_step()
+    assert t.failures.tolist() == [0, 1, 0]
+    assert torch.isfinite(t.x).all()
+    assert torch.isfinite(t.controller.critic.W).all() and not t.adhdp.diverged.any()
+
+
+def test_diverged_learners_are_counted_in_metrics(tmp_path):
+    metrics = train(small_config(), tmp_path)
+    assert metrics["diverged"] == 0 and "diverged" in json.loads((tmp_path / "metrics.json").read_text())
+
+
+def test_joblib_launcher_runs_a_two_job_sweep_with_one_metrics_file_each(tmp_path):
+    sweep = tmp_path / "sweep"
+    run_script(
+        "train.py",
+        "-m",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "threads=1",
+        *QUICK,
+        "seed=0,1",
+        f"hydra.sweep.dir={sweep}",
+    )
+    assert len(list(sweep.glob("*/metrics.json"))) == 2
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "collect.py"), str(sweep)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert "seed=0" in proc.stdout and "seed=1" in proc.stdout
+    assert (sweep / "summary.csv").read_text().count("\n") == 3
+
+
+@pytest.mark.parametrize(
+    ("n_jobs", "threads", "cores", "refused"),
+    [
+        (2, 1, 2, False),
+        (-1, 1, 2, False),
+        (2, 2, 2, True),
+        (-1, 2, 2, True),
+        (4, 1, 2, True),
+        (1, 2, 2, False),
+    ],
+)
+def test_joblib_sweep_refuses_more_jobs_times_threads_than_cores(n_jobs, threads, cores, refused):
+    joblib = {
+        "_target_": "hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher",
+        "n_jobs": n_jobs,
+    }
+    message = parallel_threads_error(True, joblib, threads, cores)
+    assert (message is not None) == refused
+    if refused:
+        assert "jobs x threads must be <=" in message and "\n" not in message
+    assert parallel_threads_error(False, joblib, 8, 2) is None  # a single run is not a sweep
+
+
+def test_collect_reports_a_folder_that_is_not_a_sweep(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "collect.py"), str(tmp_path)], capture_output=True, text=True
+    )
+    assert proc.returncode == 2 and "holds no */metrics.json" in proc.stderr
+
+
+def test_slurm_launcher_config_composes():
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose(
+            config_name="config", overrides=["hydra/launcher=slurm", "threads=4"], return_hydra_config=True
+        )
+    launcher = cfg.hydra.launcher
+    assert launcher._target_.endswith("SlurmLauncher")
+    assert launcher.cpus_per_task == 4 and launcher.tasks_per_node == 1
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_learning_runs_on_cuda_and_matches_cpu_statistically(tmp_path):
+    cpu = train(small_config(learners=64), tmp_path / "cpu")
+    gpu = train(small_config(learners=64, device="cuda"), tmp_path / "cuda")
+    assert gpu["learn_steps"] == cpu["learn_steps"]
+    assert abs(gpu["failures_mean"] - cpu["failures_mean"]) < 1.0
