@@ -96,6 +96,7 @@ def _progress(cfg: Config, total: int, initial: int):
         disable=not (cfg.log.progress and sys.stderr.isatty()),
         unit="step",
         desc="learning",
+        delay=2.0,  # only runs longer than a few seconds show a bar
     )
 
 
