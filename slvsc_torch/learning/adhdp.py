@@ -15,6 +15,17 @@ A failed trial (the paper is silent; as in Si and Wang 2001) ends with the fixed
 ``failure_cost`` and no bootstrap; ``failure_cost=None`` bootstraps through the failed state instead.
 The paper's Eq. (15) is written with the indices shifted (``e_c(n+1) = B J(n) - J(n+1)``); the
 standard temporal-difference reading above is what its Eq. (13) iteration means.
+
+Options beyond the paper (each off by default, so the default is the paper's one-sample rule):
+
+- ``replay > 0``: a per-learner ring buffer of the last ``replay`` transitions already seen; every
+  critic and action cycle then applies Eq. (16)/(18) to the mean error over the current transition
+  plus ``replay_batch - 1`` transitions drawn from that buffer (targets recomputed with the current
+  weights). The paper updates on the current sample only; replay re-uses the same online data so
+  that the short 30 s of plant time teaches more (Si and Wang 2001 iterate many cycles per step).
+  The buffer lives in this object and is not part of ``Trainer.state_dict``.
+- ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17); the gradient then no longer
+  vanishes where the critic's estimate is near zero.
 """
 
 from __future__ import annotations
@@ -23,10 +34,13 @@ from dataclasses import dataclass
 
 import torch
 
+from slvsc_torch import rng
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.surface import sliding_surface, utility
 
 BELLMAN = ("semi_gradient", "residual")
+ACTOR_LOSSES = ("half_square", "J")
+STREAM_REPLAY = 5
 
 
 @dataclass
@@ -38,6 +52,10 @@ class ADHDPSettings:
     actor_cycles: int = 1
     bellman: str = "semi_gradient"
     failure_cost: float | None = 20.0
+    replay: int = 0
+    replay_batch: int = 32
+    replay_seed: int = 0
+    actor_loss: str = "half_square"
 
 
 class ADHDP:
@@ -50,9 +68,52 @@ class ADHDP:
     def __init__(self, controller: SelfLearningController, settings: ADHDPSettings) -> None:
         if settings.bellman not in BELLMAN:
             raise ValueError(f"bellman={settings.bellman!r} is not known; allowed: {list(BELLMAN)}")
+        if settings.actor_loss not in ACTOR_LOSSES:
+            raise ValueError(
+                f"actor_loss={settings.actor_loss!r} is not known; allowed: {list(ACTOR_LOSSES)}"
+            )
+        if settings.replay < 0 or settings.replay_batch < 1:
+            raise ValueError("replay must be >= 0 and replay_batch >= 1")
         self.controller, self.settings = controller, settings
         device = controller.delta.device
         self.diverged = torch.zeros(controller.n_learners, dtype=torch.bool, device=device)
+        self._buffer: dict[str, torch.Tensor] | None = None
+        self._filled = 0
+        self._writes = 0
+
+    def _remember(self, x, u, x_next, U_next, failed) -> None:
+        """Write the current transition (one per learner) into the ring buffer."""
+        cap = self.settings.replay
+        item = {"x": x, "u": u, "x_next": x_next, "U_next": U_next, "failed": failed}
+        if self._buffer is None:
+            self._buffer = {
+                k: torch.zeros((v.shape[0], cap, *v.shape[1:]), dtype=v.dtype, device=v.device)
+                for k, v in item.items()
+            }
+        slot = self._writes % cap
+        for k, v in item.items():
+            self._buffer[k][:, slot] = v
+        self._writes += 1
+        self._filled = min(self._filled + 1, cap)
+
+    def _batch(self, x, u, x_next, U_next, failed, cycle: int):
+        """The current transition plus ``replay_batch - 1`` replayed ones, shape ``(N, B, ...)``."""
+        cur = (x.unsqueeze(1), u.unsqueeze(1), x_next.unsqueeze(1), U_next.unsqueeze(1), failed.unsqueeze(1))
+        if self.settings.replay == 0 or self.settings.replay_batch == 1:
+            return cur
+        n, b = x.shape[0], self.settings.replay_batch - 1
+        ids = torch.arange(n, device=x.device).view(n, 1)
+        counter = (self._writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
+        draw = rng.uniform(self.settings.replay_seed, ids, counter, STREAM_REPLAY, torch.float64)
+        idx = (draw * self._filled).long().clamp_max(self._filled - 1)
+        buf = self._buffer
+        take = [
+            torch.gather(
+                buf[k], 1, idx.view(n, b, *([1] * (buf[k].dim() - 2))).expand(n, b, *buf[k].shape[2:])
+            )
+            for k in ("x", "u", "x_next", "U_next", "failed")
+        ]
+        return tuple(torch.cat((c, t), dim=1) for c, t in zip(cur, take, strict=True))
 
     def _sgd(self, params: list[torch.nn.Parameter], loss: torch.Tensor, lr: float) -> None:
         grads = torch.autograd.grad(loss, params)
@@ -79,28 +140,35 @@ class ADHDP:
     def update(self, x, u, x_next, U_next, failed) -> dict[str, torch.Tensor]:
         """One learning step for all learners; returns per-learner ``J``, ``e_c``, ``e_a``."""
         ctrl, st = self.controller, self.settings
+        if st.replay > 0:
+            self._remember(x, u, x_next, U_next, failed)
         critic_params = list(ctrl.critic.parameters())
         e_c = J = None
-        for _ in range(st.critic_cycles):
+        for cycle in range(st.critic_cycles):
+            bx, bu, bxn, bU, bf = self._batch(x, u, x_next, U_next, failed, 2 * cycle)
             with torch.enable_grad():
                 if st.bellman == "residual":
-                    u_next = ctrl.act(x_next)
-                    target = U_next + st.gamma * ctrl.J(x_next, u_next)
+                    u_next = ctrl.act(bxn)
+                    target = bU + st.gamma * ctrl.J(bxn, u_next)
                     if st.failure_cost is not None:
-                        target = torch.where(failed, torch.full_like(target, st.failure_cost), target)
+                        target = torch.where(bf, torch.full_like(target, st.failure_cost), target)
                 else:
                     with torch.no_grad():
-                        target = self.critic_targets(x_next, U_next, failed)
-                J = ctrl.J(x, u)
+                        target = self.critic_targets(bxn, bU, bf)
+                J = ctrl.J(bx, bu)
                 e_c = J - target
-                self._sgd(critic_params, 0.5 * (e_c**2).sum(), st.lr_critic)
+                self._sgd(critic_params, 0.5 * (e_c**2).mean(1).sum(), st.lr_critic)
+        J, e_c = J[:, 0], e_c[:, 0]
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
             actor_params = list(ctrl.actor.parameters())
-            for _ in range(st.actor_cycles):
+            for cycle in range(st.actor_cycles):
+                bx = self._batch(x, u, x_next, U_next, failed, 2 * cycle + 1)[0]
                 with torch.enable_grad():
-                    e_a = ctrl.J(x, ctrl.action(x))
-                    self._sgd(actor_params, 0.5 * (e_a**2).sum(), st.lr_actor)
+                    J_a = ctrl.J(bx, ctrl.action(bx))
+                    loss = J_a if st.actor_loss == "J" else 0.5 * J_a**2
+                    self._sgd(actor_params, loss.mean(1).sum(), st.lr_actor)
+                e_a = J_a[:, 0]
         return {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
 
 

@@ -15,6 +15,7 @@ from slvsc_torch.plants.base import EulerLagrangePlant
 
 STREAM_INIT = 1  # learning starts and restarts after a failure
 STREAM_EVAL = 2  # evaluation episode starts
+STREAM_EXPLORE = 3  # exploratory action flips during learning
 
 
 def random_states(seed, learner_ids, counter, half_width, stream, dtype) -> torch.Tensor:
@@ -39,6 +40,12 @@ class Trainer:
 
     On a failure (``out_of_bounds``) the learner's plant restarts from a fresh random state drawn for
     that learner and step, and ``failures`` counts it.
+
+    ``explore`` (default 0, the paper's rule) is the probability that, during learning only, the
+    applied force is replaced by the other element of Omega; the paper applies the action model's
+    output, but a deterministic bang-bang action leaves the critic's ``u`` dependence (Eq. 14, 18)
+    unobserved near most states, so flipping a few actions lets ``J(x, u)`` see both forces. Omega is
+    the symmetric ``{-F, +F}``, so the other element is ``-u``.
     """
 
     def __init__(
@@ -50,7 +57,11 @@ class Trainer:
         init_half_width: list[float],
         limits: list[float],
         dtype: torch.dtype = torch.float32,
+        explore: float = 0.0,
     ) -> None:
+        if not 0.0 <= explore <= 1.0:
+            raise ValueError(f"explore={explore!r} is not allowed; it must be in [0, 1]")
+        self.explore = float(explore)
         self.plant, self.controller, self.adhdp = plant, controller, adhdp
         self.seed, self.dtype = int(seed), dtype
         self.device = controller.delta.device
@@ -75,6 +86,15 @@ class Trainer:
         ctrl = self.controller
         x = self.x
         u = ctrl.act(x)
+        if self.explore > 0.0:
+            draw = rng.uniform(
+                self.seed,
+                self.learner_ids,
+                torch.full_like(self.learner_ids, self.step_count),
+                STREAM_EXPLORE,
+                x.dtype,
+            )
+            u = torch.where((draw < self.explore).unsqueeze(-1), -u, u)
         x_next = self.plant.step(x, u)
         failed = out_of_bounds(x_next, self.limits)
         finite = x_next.isfinite().all(-1, keepdim=True)
