@@ -393,3 +393,27 @@ def test_step_on_cuda_matches_cpu(equations):
 def test_bad_constructor_input_raises_value_error_naming_field_value_and_allowed(kwargs, expected):
     with pytest.raises(ValueError, match=expected):
         CartPole(**kwargs)
+
+
+# --- compiled step (slow: inductor compiles C++) ----------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("equations", EQUATIONS)
+def test_compiled_step_equals_eager_step(equations):
+    from slvsc_torch.plants.compiled import compiled_step
+
+    plant = CartPole(equations=equations, integrator="rk4")
+    x, a = random_states(256, seed=27).float(), random_forces(256, seed=28).float()
+    torch.testing.assert_close(compiled_step(plant)(x, a), plant.step(x, a), rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.slow
+def test_aot_compiled_step_equals_eager_step_for_any_batch_shape():
+    from slvsc_torch.plants.compiled import aot_compiled_step
+
+    plant = CartPole(integrator="rk4")
+    step = aot_compiled_step(plant, dtype=torch.float32)
+    for shape in [(4,), (3, 4), (2, 5, 4)]:
+        n = math.prod(shape[:-1])
+        x = random_states(n, seed=29).float().reshape(shape)
+        a = random_forces(n, seed=30).float().reshape(*shape[:-1], 1)
+        torch.testing.assert_close(step(x, a), plant.step(x, a), rtol=1e-5, atol=1e-5)
