@@ -1,0 +1,108 @@
+"""The Gymnasium adapter is the library's cart-pole behind CartPole-v1's interface."""
+
+import math
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+import torch
+
+gymnasium = pytest.importorskip("gymnasium")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+from slvsc_torch.envs import ENV_ID, CartPoleEnv  # noqa: E402
+from slvsc_torch.plants import THETA_LIMIT, Y_LIMIT, CartPole  # noqa: E402
+
+
+def test_env_checker_passes():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(CartPoleEnv(), skip_render_check=True)
+        check_env(CartPoleEnv(equations="florian", integrator="rk4"), skip_render_check=True)
+
+
+def test_registered_id_has_cartpole_v1_time_limit():
+    env = gymnasium.make(ENV_ID)
+    assert env.spec.max_episode_steps == 500
+    assert isinstance(env.unwrapped, CartPoleEnv)
+    assert env.unwrapped.plant.mu_c > 0  # the paper's cart-pole has friction by default
+    env = gymnasium.make(ENV_ID, max_episode_steps=3, mu_c=0.0)
+    env.reset(seed=0)
+    assert env.unwrapped.plant.mu_c == 0.0
+    outcomes = [env.step(1)[2:4] for _ in range(3)]
+    assert outcomes == [(False, False), (False, False), (False, True)]
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"equations": "printed", "mu_c": 0.01, "integrator": "rk4"}])
+def test_step_equals_plant_step_on_the_same_state(kwargs):
+    env = CartPoleEnv(**kwargs)
+    plant = CartPole(**kwargs)
+    env.reset(seed=1, options={"state": [0.05, -0.3, 0.4, 0.7]})
+    for action in (1, 0, 0, 1, 1):
+        x = torch.from_numpy(env.state.copy())
+        obs, reward, terminated, truncated, _ = env.step(action)
+        force = plant.force_mag if action == 1 else -plant.force_mag
+        expected = plant.step(x, torch.tensor([force], dtype=torch.float64))
+        assert env.state.dtype == np.float64
+        assert torch.equal(torch.from_numpy(env.state), expected)
+        assert obs.dtype == np.float32 and np.array_equal(obs, expected.numpy().astype(np.float32))
+        assert (reward, terminated, truncated) == (1.0, False, False)
+
+
+@pytest.mark.parametrize(
+    ("index", "limit"), [(0, THETA_LIMIT), (0, -THETA_LIMIT), (1, Y_LIMIT), (1, -Y_LIMIT)]
+)
+def test_terminates_exactly_beyond_the_limits(index, limit):
+    # Euler with zero velocities leaves the positions unchanged, so the step lands on the given value.
+    env = CartPoleEnv()
+    for value, expected in ((limit, False), (np.nextafter(limit, math.copysign(np.inf, limit)), True)):
+        state = np.zeros(4)
+        state[index] = value
+        env.reset(options={"state": state})
+        obs, reward, terminated, truncated, _ = env.step(0)
+        assert env.state[index] == value
+        assert terminated is expected and reward == 1.0 and not truncated
+
+
+def test_reward_is_zero_after_termination():
+    env = CartPoleEnv()
+    env.reset(options={"state": [0.3, 0.0, 0.0, 0.0]})
+    assert env.step(0)[1:3] == (1.0, True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        assert env.step(0)[1:3] == (0.0, True)
+
+
+def test_seeded_resets_are_reproducible_protocol_starts():
+    env_a, env_b = CartPoleEnv(), CartPoleEnv()
+    obs_a, _ = env_a.reset(seed=7)
+    obs_b, _ = env_b.reset(seed=7)
+    assert np.array_equal(obs_a, obs_b)
+    for action in (1, 0, 1, 1, 0):
+        assert np.array_equal(env_a.step(action)[0], env_b.step(action)[0])
+    starts = np.array([env_a.reset(seed=s)[0] for s in range(50)])
+    assert np.all(np.abs(starts[:, 0]) <= 0.1) and np.all(starts[:, 1:] == 0)
+    assert len(np.unique(starts[:, 0])) == 50
+    wide = CartPoleEnv(init_half_width=[0.05, 0.5, 0.0, 0.0]).reset(seed=3)[0]
+    assert abs(wide[0]) <= 0.05 and 0 < abs(wide[1]) <= 0.5
+
+
+def test_bad_arguments_fail_with_clear_errors():
+    with pytest.raises(ValueError, match="init_half_width"):
+        CartPoleEnv(init_half_width=[0.5, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="equations"):
+        CartPoleEnv(equations="nope")
+    env = CartPoleEnv()
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        env.step(0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(2)
+
+
+def test_importing_the_envs_package_does_not_import_gymnasium():
+    code = "import sys, slvsc_torch.envs; sys.exit('gymnasium' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
