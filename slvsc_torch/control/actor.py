@@ -41,6 +41,23 @@ class RawLinearActor(LearnerModule):
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
+class SurfaceActor(LearnerModule):
+    """Linear in the sliding variables: ``v = Wa . s/delta``, so ``u = F sign(Wa . s/delta)``.
+
+    This is classical sliding-mode switching on a learned combination of the per-coordinate surfaces
+    of Eq. (3); with no bias term the law is odd, like the plant (``x -> -x`` maps ``u -> -u``).
+    """
+
+    obs = "s"
+
+    def __init__(self, n_learners: int, dim: int) -> None:
+        super().__init__(n_learners, dim=dim)
+        self.W = nn.Parameter(torch.zeros(n_learners, dim))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return (obs * per_learner(self.W, obs)).sum(-1)
+
+
 class MLPActor(LearnerModule):
     """A one-hidden-layer tanh network on ``z`` (the nonlinear option)."""
 
@@ -54,13 +71,21 @@ class MLPActor(LearnerModule):
         return self.net(obs)
 
 
-ACTORS = {"linear": LinearActor, "raw": RawLinearActor, "mlp": MLPActor, "greedy": None}
+ACTORS = {
+    "linear": LinearActor,
+    "surface": SurfaceActor,
+    "raw": RawLinearActor,
+    "mlp": MLPActor,
+    "greedy": None,
+}
 
 
 def build_actor(name: str, n_learners: int, n_coords: int, **kwargs) -> LearnerModule | None:
     """Action model by name; ``"greedy"`` has none (actions from ``argmin_u J``, Eq. 14)."""
     if name == "linear":
         return LinearActor(n_learners, n_coords, kwargs["centers"], kwargs["span"])
+    if name == "surface":
+        return SurfaceActor(n_learners, n_coords)
     if name == "raw":
         return RawLinearActor(n_learners, 2 * n_coords)
     if name == "mlp":

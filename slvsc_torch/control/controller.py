@@ -42,10 +42,15 @@ class SelfLearningController(nn.Module):
         return self.output_map.force_mag
 
     def observe(self, x: torch.Tensor, kind: str) -> torch.Tensor:
-        """What a model sees: ``z = s / delta`` (Eq. 3 normalized by Eq. 5's band) or raw ``x``."""
+        """What a model sees: ``z = s / delta`` (Eq. 3 normalized by Eq. 5's band), the state scaled
+        the same way (``"xn"``), or raw ``x``."""
         if kind == "x":
             return x
-        return sliding_surface(x, self.c0) / self.delta.to(x.dtype)
+        delta = self.delta.to(x.dtype)
+        n = x.shape[-1] // 2
+        if kind == "xn":  # each term of s in units of the band: (c0 x1 / delta, x2 / delta)
+            return torch.cat((self.c0 * x[..., :n] / delta, x[..., n:] / delta), dim=-1)
+        return sliding_surface(x, self.c0) / delta
 
     def J(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Critic value ``J(x, u; Wc)``, shape ``(N, *batch)``."""

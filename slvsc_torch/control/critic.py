@@ -51,6 +51,33 @@ class RawLinearCritic(LearnerModule):
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
+class QuadraticCritic(LearnerModule):
+    """Linear in its weights, quadratic in the normalized state: ``J = Wc . [m(x~), m(x~) u/F]``.
+
+    ``m`` holds 1, every ``x~_i`` and every product ``x~_i x~_j`` (``i <= j``) of the state scaled by
+    the surface's band, ``x~ = (c0 x1 / delta, x2 / delta)``. It is the structure of the Q-function of a
+    linear-quadratic problem (Bradtke 1993): ``dJ/du`` is affine in the whole state, so the critic can
+    tell cart position from cart velocity, which the 2-D sliding variable ``s`` mixes.
+    """
+
+    obs = "xn"
+
+    def __init__(self, n_learners: int, state_dim: int) -> None:
+        super().__init__(n_learners, state_dim=state_dim)
+        iu = torch.triu_indices(state_dim, state_dim)
+        self.register_buffer("iu", iu, persistent=False)
+        n_mono = 1 + state_dim + iu.shape[1]
+        self.W = nn.Parameter(torch.zeros(n_learners, 2 * n_mono))
+
+    def monomials(self, xn: torch.Tensor) -> torch.Tensor:
+        quad = xn[..., self.iu[0]] * xn[..., self.iu[1]]
+        return torch.cat((torch.ones_like(xn[..., :1]), xn, quad), dim=-1)
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        phi = action_product(self.monomials(obs), u)
+        return (phi * per_learner(self.W, phi)).sum(-1)
+
+
 class MLPCritic(LearnerModule):
     """A one-hidden-layer tanh network on ``(z, u/F)`` (the nonlinear option)."""
 
@@ -64,13 +91,15 @@ class MLPCritic(LearnerModule):
         return self.net(torch.cat((obs, u), dim=-1))
 
 
-CRITICS = {"linear": LinearCritic, "raw": RawLinearCritic, "mlp": MLPCritic}
+CRITICS = {"linear": LinearCritic, "quadratic": QuadraticCritic, "raw": RawLinearCritic, "mlp": MLPCritic}
 
 
 def build_critic(name: str, n_learners: int, n_coords: int, **kwargs) -> LearnerModule:
     """Critic by name: ``"linear"`` (RBF x action, default), ``"raw"`` (paper-literal) or ``"mlp"``."""
     if name == "linear":
         return LinearCritic(n_learners, n_coords, kwargs["centers"], kwargs["span"])
+    if name == "quadratic":
+        return QuadraticCritic(n_learners, 2 * n_coords)
     if name == "raw":
         return RawLinearCritic(n_learners, 2 * n_coords)
     if name == "mlp":
