@@ -13,7 +13,8 @@ are neither counted as training steps nor as training wall time (both are report
 
 - ``slvsc`` (this method): the project's default ``Config()`` (plus ``--override key=value``) with
   ``seed=s``, ``learners=1``, trained online by the library's ``Trainer`` (failures restart the plant);
-  every 1 s of plant time (50 steps) a frozen copy of the weights takes the test. Its plant steps are the
+  every 1 s of plant time (50 steps) a frozen copy of the weights takes the test (and, for information
+  only, the initial weights take it once before learning). Its plant steps are the
   learning steps so far, failures included. It may keep learning past ``learn_s`` (30 s) up to
   ``--cap-s`` (300 s); a learner that never passes is a failure of the criterion.
 - ``ppo``, ``dqn``: Stable-Baselines3 with the RL Zoo ``CartPole-v1`` hyperparameters, on
@@ -152,6 +153,12 @@ def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float) -> RunRes
     every = max(1, int(round(OURS_CHECK_S / plant.tau)))
     cap = int(round(cap_s / plant.tau))
     learn_steps = int(round(cfg.learn_s / plant.tau))
+
+    def frozen_test() -> bool:
+        frozen = FrozenController(controller.select(0))
+        return test(lambda x: frozen(x.to(dtype)).to(torch.float64))
+
+    untrained_passes = frozen_test()  # not a checkpoint: shows what the initial weights already do
     train_wall = test_wall = 0.0
     checks = 0
     passed = False
@@ -161,8 +168,7 @@ def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float) -> RunRes
             trainer.learn_step(learn=cfg.learning)
         t1 = time.perf_counter()
         train_wall += t1 - t0
-        frozen = FrozenController(controller.select(0))
-        passed = test(lambda x, f=frozen: f(x.to(dtype)).to(torch.float64))
+        passed = frozen_test()
         test_wall += time.perf_counter() - t1
         checks += 1
     return RunResult(
@@ -176,6 +182,7 @@ def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float) -> RunRes
         {
             "learning_failures": int(trainer.failures[0]),
             "within_learn_s": passed and trainer.step_count <= learn_steps,
+            "untrained_passes": untrained_passes,
             "cap_steps": cap,
         },
     )
@@ -315,7 +322,8 @@ def summarize(results: list[RunResult], methods: list[str]) -> tuple[str, dict]:
         passed = f"{len(ok)}/{len(runs)}"
         if m == "slvsc":
             within = sum(bool(r.extra.get("within_learn_s")) for r in runs)
-            passed += f" ({within} within learn_s)"
+            untrained = sum(bool(r.extra.get("untrained_passes")) for r in runs)
+            passed += f" ({within} within learn_s; initial weights pass: {untrained})"
         ratio_s = ratio_w = "1.0x" if m == "slvsc" else "-"
         if m != "slvsc" and "slvsc" in stats:
             ratio_s = fmt_ratio(s_med, stats["slvsc"]["steps"])
