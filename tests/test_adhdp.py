@@ -123,3 +123,29 @@ def test_same_seed_gives_bit_identical_learning():
         b.learn_step()
     assert torch.equal(a.controller.critic.W, b.controller.critic.W)
     assert torch.equal(a.x, b.x)
+
+
+@pytest.mark.parametrize("critic", ["linear", "linear_xu", "quadratic"])
+def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
+    """critic_rule='rls' after K transitions under a fixed policy equals the batch LSTD solution
+    ``(sum f (f - gamma f')^T + I / p0) w = sum f r + w0 / p0``."""
+    n, k, p0 = 3, 40, 2.0
+    ctrl = controller(critic, "surface", n=n)
+    w0 = ctrl.critic.W.detach().double().clone()
+    st = ADHDPSettings(critic_rule="rls", rls_p0=p0, lr_actor=0.0, gamma=0.9, failure_cost=5.0)
+    ad = ADHDP(ctrl, st)
+    A = torch.eye(w0.shape[1], dtype=torch.float64).repeat(n, 1, 1) / p0
+    b = w0 / p0
+    for step in range(k):
+        x, u, x_next, U, failed = (
+            t.to(torch.float32) if t.is_floating_point() else t for t in transition(n, step)
+        )
+        with torch.no_grad():
+            f = ad._phi(x, u).double()
+            fn = torch.where(failed.unsqueeze(-1), 0.0, ad._phi(x_next, ctrl.act(x_next)).double())
+            r = torch.where(failed, 5.0, U.double())
+        A += f.unsqueeze(-1) * (f - 0.9 * fn).unsqueeze(-2)
+        b += f * r.unsqueeze(-1)
+        ad.update(x, u, x_next, U, failed)
+    w_lstd = torch.linalg.solve(A, b.unsqueeze(-1)).squeeze(-1)
+    torch.testing.assert_close(ctrl.critic.W.detach().double(), w_lstd, rtol=1e-3, atol=1e-3)

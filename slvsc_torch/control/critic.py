@@ -28,8 +28,40 @@ class LinearCritic(LearnerModule):
         self.features = RBFGrid(dim, centers, span)
         self.W = nn.Parameter(torch.zeros(n_learners, 2 * self.features.n_features))
 
+    def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
+        return action_product(self.features(obs), u)
+
     def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        phi = action_product(self.features(obs), u)
+        phi = self.phi(obs, u)
+        return (phi * per_learner(self.W, phi)).sum(-1)
+
+
+class StateActionRBFCritic(LearnerModule):
+    """``LinearCritic`` plus action terms in the whole normalized state: ``J = Wc . [psi(z), psi(z) u/F,
+    x~ u/F]``.
+
+    ``z = s / delta`` mixes position and velocity in each sliding variable (Eq. 3); the extra ``x~ u``
+    terms (``x~ = (c0 x1 / delta, x2 / delta)``, as in ``QuadraticCritic``) let ``dJ/du`` also depend
+    on them apart, the part of the state the action's effect several steps ahead depends on. Still
+    linear in its weights, as the paper's critic (Section 4.2); only the feature choice is ours.
+    """
+
+    obs = "xn"
+
+    def __init__(self, n_learners: int, dim: int, centers: int = 7, span: float = 3.0) -> None:
+        super().__init__(n_learners, dim=dim, centers=centers, span=span)
+        self.features = RBFGrid(dim, centers, span)
+        self.W = nn.Parameter(torch.zeros(n_learners, 2 * self.features.n_features + 2 * dim))
+
+    def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The feature vector ``J`` is linear in; ``obs`` is ``x~``, and ``z = x~_1 + x~_2``."""
+        n = obs.shape[-1] // 2
+        psi = self.features(obs[..., :n] + obs[..., n:])
+        return torch.cat((action_product(psi, u), obs * u), dim=-1)
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        phi = self.phi(obs, u)
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
@@ -73,8 +105,12 @@ class QuadraticCritic(LearnerModule):
         quad = xn[..., self.iu[0]] * xn[..., self.iu[1]]
         return torch.cat((torch.ones_like(xn[..., :1]), xn, quad), dim=-1)
 
+    def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
+        return action_product(self.monomials(obs), u)
+
     def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        phi = action_product(self.monomials(obs), u)
+        phi = self.phi(obs, u)
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
@@ -91,13 +127,22 @@ class MLPCritic(LearnerModule):
         return self.net(torch.cat((obs, u), dim=-1))
 
 
-CRITICS = {"linear": LinearCritic, "quadratic": QuadraticCritic, "raw": RawLinearCritic, "mlp": MLPCritic}
+CRITICS = {
+    "linear": LinearCritic,
+    "linear_xu": StateActionRBFCritic,
+    "quadratic": QuadraticCritic,
+    "raw": RawLinearCritic,
+    "mlp": MLPCritic,
+}
 
 
 def build_critic(name: str, n_learners: int, n_coords: int, **kwargs) -> LearnerModule:
-    """Critic by name: ``"linear"`` (RBF x action, default), ``"raw"`` (paper-literal) or ``"mlp"``."""
+    """Critic by name: ``"linear"`` (RBF x action, default), ``"linear_xu"`` (plus state x action),
+    ``"quadratic"``, ``"raw"`` (paper-literal) or ``"mlp"``."""
     if name == "linear":
         return LinearCritic(n_learners, n_coords, kwargs["centers"], kwargs["span"])
+    if name == "linear_xu":
+        return StateActionRBFCritic(n_learners, n_coords, kwargs["centers"], kwargs["span"])
     if name == "quadratic":
         return QuadraticCritic(n_learners, 2 * n_coords)
     if name == "raw":

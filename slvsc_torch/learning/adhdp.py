@@ -26,6 +26,16 @@ Options beyond the paper (each off by default, so the default is the paper's one
   The buffer lives in this object and is not part of ``Trainer.state_dict``.
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17); the gradient then no longer
   vanishes where the critic's estimate is near zero.
+- ``critic_rule="rls"``: the critic weights of a critic linear in its weights (``J = Wc . phi(x, u)``,
+  one weight tensor and a ``phi`` method) are set by recursive least-squares temporal differences
+  (RLS-TD, Bradtke and Barto 1996) instead of the gradient step of Eq. (16). Per learner it keeps
+  ``P ~ (sum_k phi_k (phi_k - gamma phi'_k)^T)^-1`` (float64, ``P_0 = rls_p0 I``) and after every
+  transition makes ``Wc`` the least-squares fixed point of the Bellman error Eq. (15) over all
+  transitions seen so far (with forgetting factor ``rls_forget``; 1 keeps them all). That is the point
+  that infinitely many replayed Eq. (16) cycles would converge to, so the critic's objective is the
+  paper's; it departs from the paper's one-gradient-step rule because 30 s of single-sample steps
+  cannot fit the long-horizon (gamma near 1) values the cart loop needs. ``lr_critic`` and
+  ``critic_cycles`` are not used; the action model still learns by Eq. (17)-(18) through this critic.
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ from slvsc_torch.control.surface import sliding_surface, utility
 
 BELLMAN = ("semi_gradient", "residual")
 ACTOR_LOSSES = ("half_square", "J")
+CRITIC_RULES = ("sgd", "rls")
 STREAM_REPLAY = 5
 
 
@@ -56,6 +67,9 @@ class ADHDPSettings:
     replay_batch: int = 32
     replay_seed: int = 0
     actor_loss: str = "half_square"
+    critic_rule: str = "sgd"
+    rls_p0: float = 1.0
+    rls_forget: float = 1.0
 
 
 class ADHDP:
@@ -74,12 +88,23 @@ class ADHDP:
             )
         if settings.replay < 0 or settings.replay_batch < 1:
             raise ValueError("replay must be >= 0 and replay_batch >= 1")
+        if settings.critic_rule not in CRITIC_RULES:
+            raise ValueError(
+                f"critic_rule={settings.critic_rule!r} is not known; allowed: {list(CRITIC_RULES)}"
+            )
+        if settings.critic_rule == "rls":
+            params = list(controller.critic.parameters())
+            if not hasattr(controller.critic, "phi") or len(params) != 1:
+                raise ValueError("critic_rule='rls' needs a critic linear in one weight tensor with phi()")
+            if not (settings.rls_p0 > 0 and 0 < settings.rls_forget <= 1):
+                raise ValueError("rls_p0 must be > 0 and rls_forget in (0, 1]")
         self.controller, self.settings = controller, settings
         device = controller.delta.device
         self.diverged = torch.zeros(controller.n_learners, dtype=torch.bool, device=device)
         self._buffer: dict[str, torch.Tensor] | None = None
         self._filled = 0
         self._writes = 0
+        self._P: torch.Tensor | None = None  # RLS-TD inverse-correlation matrices, (N, F, F) float64
 
     def _remember(self, x, u, x_next, U_next, failed) -> None:
         """Write the current transition (one per learner) into the ring buffer."""
@@ -127,6 +152,42 @@ class ADHDP:
             for p, w in zip(params, new, strict=True):
                 p.copy_(torch.where(self.diverged.view(-1, *([1] * (p.dim() - 1))), p, w))
 
+    def _phi(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        ctrl = self.controller
+        return ctrl.critic.phi(ctrl.observe(x, ctrl.critic.obs), u / ctrl.force_mag)
+
+    def _rls_critic(self, x, u, x_next, U_next, failed) -> tuple[torch.Tensor, torch.Tensor]:
+        """One RLS-TD step per learner (``critic_rule="rls"``); returns ``J`` and ``e_c`` (Eq. 15)."""
+        ctrl, st = self.controller, self.settings
+        (W,) = ctrl.critic.parameters()
+        f = self._phi(x, u).double()
+        with torch.no_grad():
+            fn = self._phi(x_next, ctrl.act(x_next)).double()
+            r = U_next.double()
+            if st.failure_cost is not None:  # a failed trial: fixed target, no bootstrap
+                fn = torch.where(failed.unsqueeze(-1), torch.zeros_like(fn), fn)
+                r = torch.where(failed, torch.full_like(r, st.failure_cost), r)
+            if self._P is None:
+                eye = torch.eye(f.shape[-1], dtype=torch.float64, device=f.device)
+                self._P = (st.rls_p0 * eye).repeat(f.shape[0], 1, 1)
+            w = W.double()
+            d = f - st.gamma * fn
+            Pf = torch.bmm(self._P, f.unsqueeze(-1)).squeeze(-1)
+            dP = torch.bmm(d.unsqueeze(1), self._P).squeeze(1)
+            k = Pf / (st.rls_forget + (d * Pf).sum(-1, keepdim=True))
+            e_c = (d * w).sum(-1) - r  # = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]
+            w_new = w - k * e_c.unsqueeze(-1)
+            ok = ~self.diverged & w_new.isfinite().all(-1) & k.isfinite().all(-1)
+            self.diverged |= ~ok
+            k_ok = torch.where(ok.unsqueeze(-1), k, torch.zeros_like(k))
+            # P <- (P - k (d^T P)) / forget, in place; a learner that is not ok keeps its P and Wc
+            self._P.baddbmm_(k_ok.unsqueeze(-1), dP.unsqueeze(1), alpha=-1.0)
+            if st.rls_forget != 1.0:
+                self._P.div_(torch.where(ok, st.rls_forget, 1.0).to(k.dtype).view(-1, 1, 1))
+            W.copy_(torch.where(ok.unsqueeze(-1), w_new, w).to(W.dtype))
+            J = (f * w).sum(-1)
+        return J.to(W.dtype), e_c.to(W.dtype)
+
     def critic_targets(self, x_next, U_next, failed):
         """``U_{n+1} + gamma J(x_{n+1}, u_{n+1})``, or ``failure_cost`` where the trial failed."""
         ctrl, st = self.controller, self.settings
@@ -144,7 +205,7 @@ class ADHDP:
             self._remember(x, u, x_next, U_next, failed)
         critic_params = list(ctrl.critic.parameters())
         e_c = J = None
-        for cycle in range(st.critic_cycles):
+        for cycle in range(st.critic_cycles if st.critic_rule == "sgd" else 0):
             bx, bu, bxn, bU, bf = self._batch(x, u, x_next, U_next, failed, 2 * cycle)
             with torch.enable_grad():
                 if st.bellman == "residual":
@@ -158,7 +219,10 @@ class ADHDP:
                 J = ctrl.J(bx, bu)
                 e_c = J - target
                 self._sgd(critic_params, 0.5 * (e_c**2).mean(1).sum(), st.lr_critic)
-        J, e_c = J[:, 0], e_c[:, 0]
+        if st.critic_rule == "rls":
+            J, e_c = self._rls_critic(x, u, x_next, U_next, failed)
+        else:
+            J, e_c = J[:, 0], e_c[:, 0]
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
             actor_params = list(ctrl.actor.parameters())
