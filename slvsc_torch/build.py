@@ -61,6 +61,13 @@ def build_trainer(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearni
         actor_cycles=cfg.actor.cycles,
         bellman=cfg.critic.bellman,
         failure_cost=cfg.failure.cost,
+        replay=cfg.critic.replay,
+        replay_batch=cfg.critic.replay_batch,
+        replay_seed=cfg.seed,
+        actor_loss=cfg.actor.loss,
+        critic_rule=cfg.critic.rule,
+        rls_p0=cfg.critic.rls_p0,
+        rls_forget=cfg.critic.rls_forget,
     )
     return Trainer(
         plant,
@@ -70,6 +77,7 @@ def build_trainer(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearni
         init_half_width=cfg.init.half_width,
         limits=limits_of(cfg),
         dtype=dtype_of(cfg),
+        explore=cfg.actor.explore,
     )
 
 

@@ -16,11 +16,12 @@ from typing import Any
 from slvsc_torch.control.actor import ACTORS
 from slvsc_torch.control.critic import CRITICS
 from slvsc_torch.control.omega import GRADIENTS, OUTPUTS
-from slvsc_torch.learning.adhdp import BELLMAN
+from slvsc_torch.learning.adhdp import ACTOR_LOSSES, BELLMAN, CRITIC_RULES
 from slvsc_torch.plants import INTEGRATORS, PLANTS
 from slvsc_torch.plants.cartpole import EQUATIONS
 
 DEVICES = ("cpu", "cuda")
+LINEAR_CRITICS = ("linear", "linear_xu", "quadratic")  # linear in one weight tensor: RLS-TD applies
 DTYPES = ("float32", "float64")
 
 
@@ -72,23 +73,41 @@ class SurfaceConfig:
 
 @dataclass
 class CriticConfig:
-    name: str = "linear"  # "linear" (RBF(s) x (1, u), default), "raw" (paper-literal (x, u)) or "mlp"
+    name: str = "linear"  # "linear" (RBF(s) x (1, u)), "linear_xu", "quadratic", "raw" (paper-literal), "mlp"
     centers: int = 7  # RBF centers per sliding coordinate ("linear")
     span: float = 3.0  # RBF grid covers z = s/delta in [-span, span] ("linear")
     hidden: int = 6  # hidden tanh units ("mlp")
     init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
-    cycles: int = 1  # critic updates per sampling step
+    cycles: int = 1  # critic updates per sampling step ("sgd")
     bellman: str = "semi_gradient"  # "semi_gradient" (target held fixed) or "residual" (both terms)
+    rule: str = "sgd"  # "sgd": Eq. (16) gradient steps; "rls": recursive least-squares TD (linear critics)
+    rls_p0: float = 1.0  # "rls": initial inverse-correlation matrix P_0 = rls_p0 I
+    rls_forget: float = 1.0  # "rls": forgetting factor in (0, 1]; 1 keeps every transition
+    replay: int = 0  # per-learner buffer of transitions already seen (0: the current one only)
+    replay_batch: int = 32  # transitions per update when replay > 0 (the current one included)
 
     def check(self) -> None:
         _one_of("critic.name", self.name, CRITICS)
         _model_checks("critic", self)
         _one_of("critic.bellman", self.bellman, BELLMAN)
+        _one_of("critic.rule", self.rule, CRITIC_RULES)
+        if self.rule == "rls" and self.name not in LINEAR_CRITICS:
+            raise ConfigError(
+                f"critic.rule='rls' is not allowed with critic.name={self.name!r}; allowed with: "
+                f"{sorted(LINEAR_CRITICS)}"
+            )
+        _positive("critic.rls_p0", self.rls_p0)
+        if not 0.0 < self.rls_forget <= 1.0:
+            raise ConfigError(f"critic.rls_forget={self.rls_forget!r} is not allowed; it must be in (0, 1]")
+        _non_negative("critic.replay", self.replay)
+        _at_least("critic.replay_batch", self.replay_batch, 1)
 
 
 @dataclass
 class ActorConfig:
-    name: str = "linear"  # "linear" (RBF(s)), "raw" (paper-literal x), "mlp" or "greedy" (Eq. 14)
+    name: str = (
+        "linear"  # "linear" (RBF(s)), "surface" (s), "raw" (paper-literal x), "mlp", "greedy" (Eq. 14)
+    )
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
     centers: int = 7
@@ -96,12 +115,17 @@ class ActorConfig:
     hidden: int = 6
     init_std: float = 0.1
     cycles: int = 1  # action-model updates per sampling step
+    loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
+    explore: float = 0.0  # probability of flipping the applied force, during learning only
 
     def check(self) -> None:
         _one_of("actor.name", self.name, ACTORS)
         _one_of("actor.output", self.output, OUTPUTS)
         _one_of("actor.gradient", self.gradient, GRADIENTS)
         _model_checks("actor", self)
+        _one_of("actor.loss", self.loss, ACTOR_LOSSES)
+        if not 0.0 <= self.explore <= 1.0:
+            raise ConfigError(f"actor.explore={self.explore!r} is not allowed; it must be in [0, 1]")
 
 
 @dataclass

@@ -1,0 +1,8 @@
+# v = Wa . s/delta (2 weights): u = F sign(Wa . s/delta), switching on a learned combination of surfaces.
+name: surface
+output: bang_bang
+gradient: tanh
+init_std: 0.1
+cycles: 1
+loss: half_square
+explore: 0.0
