@@ -82,6 +82,13 @@ BAD = [
     ("learners", "many", "learners"),
     ("gamma", "high", "gamma"),
     ("plant.mu_c", -0.1, "plant.mu_c"),
+    ("critic.rule", "adam", "critic.rule"),
+    ("critic.rls_forget", 1.5, "critic.rls_forget"),
+    ("critic.rls_p0", 0.0, "critic.rls_p0"),
+    ("critic.replay_batch", 0, "critic.replay_batch"),
+    ("actor.loss", "huber", "actor.loss"),
+    ("actor.explore", 1.5, "actor.explore"),
+    ("threads", 0, "threads"),
 ]
 
 
@@ -104,3 +111,10 @@ def test_a_bad_value_is_one_line_naming_the_field_the_value_and_what_is_allowed(
 def test_an_unknown_field_is_refused_with_the_allowed_names():
     with pytest.raises(ConfigError, match=r"unknown config field 'critic.widht'.*'hidden'"):
         validate({"critic": {"widht": 3}})
+
+
+def test_least_squares_critic_rule_needs_a_critic_linear_in_its_weights():
+    data = to_dict(Config())
+    data["critic"].update(name="mlp", rule="rls")
+    with pytest.raises(ConfigError, match=r"critic.rule='rls' is not allowed with critic.name='mlp'"):
+        validate(data)
