@@ -123,12 +123,21 @@ def test_a_two_job_multirun_writes_one_metrics_file_per_job(tmp_path):
     assert [json.loads(f.read_text())["seed"] for f in files] == [0, 1]
 
 
-def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupted_run_ends(tmp_path):
-    full = small_config(learn_s=0.8)
+@pytest.mark.parametrize(
+    "options",
+    [
+        {},
+        {"critic.rule": "rls", "actor.name": "surface", "actor.explore": 0.1},
+        {"critic.replay": 30, "critic.replay_batch": 4},
+    ],
+    ids=["sgd", "rls", "replay"],
+)
+def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupted_run_ends(tmp_path, options):
+    full = small_config(learn_s=0.8, **options)
     train(full, tmp_path / "full")
-    half = small_config(learn_s=0.4)
+    half = small_config(learn_s=0.4, **options)
     train(half, tmp_path / "half")
-    resumed = small_config(learn_s=0.8, resume=str(tmp_path / "half" / "checkpoints" / "last.pt"))
+    resumed = small_config(learn_s=0.8, resume=str(tmp_path / "half" / "checkpoints" / "last.pt"), **options)
     m_resumed = train(resumed, tmp_path / "resumed")
     a = load_checkpoint(tmp_path / "full" / "checkpoints" / "last.pt")["trainer"]
     b = load_checkpoint(tmp_path / "resumed" / "checkpoints" / "last.pt")["trainer"]
@@ -138,3 +147,6 @@ def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupte
     m_full = json.loads((tmp_path / "full" / "metrics.json").read_text())
     for key in ("success_rate", "final_abs_theta_max", "failures_mean", "learn_steps"):
         assert m_full[key] == m_resumed[key]
+    for key, value in a["adhdp"].items():
+        if isinstance(value, torch.Tensor):
+            assert torch.equal(value, b["adhdp"][key]), key

@@ -23,7 +23,7 @@ Options beyond the paper (each off by default, so the default is the paper's one
   plus ``replay_batch - 1`` transitions drawn from that buffer (targets recomputed with the current
   weights). The paper updates on the current sample only; replay re-uses the same online data so
   that the short 30 s of plant time teaches more (Si and Wang 2001 iterate many cycles per step).
-  The buffer lives in this object and is not part of ``Trainer.state_dict``.
+  The buffer is part of ``state_dict`` (so checkpoints resume exactly).
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17); the gradient then no longer
   vanishes where the critic's estimate is near zero.
 - ``critic_rule="rls"``: the critic weights of a critic linear in its weights (``J = Wc . phi(x, u)``,
@@ -105,6 +105,22 @@ class ADHDP:
         self._filled = 0
         self._writes = 0
         self._P: torch.Tensor | None = None  # RLS-TD inverse-correlation matrices, (N, F, F) float64
+
+    def state_dict(self) -> dict:
+        """Everything the rule carries between steps: divergence marks, RLS matrices, replay buffer."""
+        state = {"diverged": self.diverged, "filled": self._filled, "writes": self._writes}
+        if self._P is not None:
+            state["P"] = self._P
+        if self._buffer is not None:
+            state["buffer"] = dict(self._buffer)
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        device = self.diverged.device
+        self.diverged = state["diverged"].to(device)
+        self._filled, self._writes = int(state.get("filled", 0)), int(state.get("writes", 0))
+        self._P = state["P"].to(device) if "P" in state else None
+        self._buffer = {k: v.to(device) for k, v in state["buffer"].items()} if "buffer" in state else None
 
     def _remember(self, x, u, x_next, U_next, failed) -> None:
         """Write the current transition (one per learner) into the ring buffer."""

@@ -120,7 +120,7 @@ class Trainer:
             "x": self.x,
             "step_count": self.step_count,
             "failures": self.failures,
-            "diverged": self.adhdp.diverged,
+            "adhdp": self.adhdp.state_dict(),
             "controller": self.controller.state_dict(),
         }
 
@@ -129,4 +129,4 @@ class Trainer:
         self.x = state["x"].to(self.device, self.dtype)
         self.step_count = int(state["step_count"])
         self.failures = state["failures"].to(self.device)
-        self.adhdp.diverged = state["diverged"].to(self.device)
+        self.adhdp.load_state_dict(state["adhdp"])
