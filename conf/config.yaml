@@ -1,10 +1,12 @@
-# Main job: paper Section 5.2's settings (gamma, c0, delta, tau, step sizes, 30 s of learning) with
-# the model choices of slvsc_torch/control (RBF-linear critic and action model, bang-bang output).
+# Main job: paper Section 5.2's settings (gamma, c0, tau, step sizes, 30 s of learning) with the
+# model and learning choices measured in docs/results.md: RBF-linear critic, surface action model
+# (u = F sign(Wa . s/delta)), cart band delta2 = 12 instead of 24, failure cost 10, and 10% action
+# flips during learning. `+experiment=paper` reads Section 5.2 literally.
 # Every field is validated by slvsc_torch/config.py before any work starts.
 defaults:
   - plant: cartpole
   - critic: linear
-  - actor: linear
+  - actor: surface
   - _self_
 
 seed: 0
@@ -21,11 +23,11 @@ resume: null
 
 surface:
   c0: 10.0          # the paper's k
-  delta: [2.0, 24.0]
+  delta: [2.0, 12.0]   # paper: [2, 24]; see docs/results.md
 
 failure:
   limits: [0.20943951023931956, 2.4, null, null]   # 12 deg, 2.4 m (Barto et al. 1983)
-  cost: 20.0                                        # 1 / (1 - gamma)
+  cost: 10.0        # Bellman target of a failed step (the paper is silent)
 
 init:
   half_width: [0.1, 0.0, 0.0, 0.0]   # theta0 ~ U[-0.1, 0.1] rad, other states 0

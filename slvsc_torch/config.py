@@ -58,7 +58,8 @@ class PlantConfig:
 @dataclass
 class SurfaceConfig:
     c0: float = 10.0  # slope of the sliding surface s = c0 x1 + x2, Eq. (3) (the paper's "k")
-    delta: list[float] = field(default_factory=lambda: [2.0, 24.0])  # band of Eq. (5), per coordinate
+    # band of Eq. (5), per coordinate; the paper's (2, 24) lets the cart drift (docs/results.md)
+    delta: list[float] = field(default_factory=lambda: [2.0, 12.0])
 
     def check(self, n_coords: int) -> None:
         _positive("surface.c0", self.c0)
@@ -105,9 +106,8 @@ class CriticConfig:
 
 @dataclass
 class ActorConfig:
-    name: str = (
-        "linear"  # "linear" (RBF(s)), "surface" (s), "raw" (paper-literal x), "mlp", "greedy" (Eq. 14)
-    )
+    # "surface" (s), "linear" (RBF(s)), "raw" (paper-literal x), "mlp" or "greedy" (Eq. 14)
+    name: str = "surface"
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
     centers: int = 7
@@ -116,7 +116,7 @@ class ActorConfig:
     init_std: float = 0.1
     cycles: int = 1  # action-model updates per sampling step
     loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
-    explore: float = 0.0  # probability of flipping the applied force, during learning only
+    explore: float = 0.1  # probability of flipping the applied force, during learning only
 
     def check(self) -> None:
         _one_of("actor.name", self.name, ACTORS)
@@ -132,7 +132,7 @@ class ActorConfig:
 class FailureConfig:
     # |x_i| beyond limits[i] ends a trial (null: no limit); Barto et al.: 12 deg and 2.4 m
     limits: list[float | None] = field(default_factory=lambda: [math.radians(12.0), 2.4, None, None])
-    cost: float | None = 20.0  # Bellman target of a failed step (1/(1-gamma)); null: no terminal
+    cost: float | None = 10.0  # Bellman target of a failed step; null: no terminal (paper silent)
 
     def check(self, state_dim: int) -> None:
         if len(self.limits) != state_dim:

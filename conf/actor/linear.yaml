@@ -6,3 +6,4 @@ centers: 7
 span: 3.0
 init_std: 0.1
 cycles: 1
+explore: 0.1

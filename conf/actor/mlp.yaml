@@ -4,3 +4,4 @@ gradient: tanh
 hidden: 6
 init_std: 0.1
 cycles: 1
+explore: 0.1

@@ -4,3 +4,4 @@ output: bang_bang
 gradient: tanh
 init_std: 0.1
 cycles: 1
+explore: 0.1

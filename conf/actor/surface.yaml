@@ -5,4 +5,4 @@ gradient: tanh
 init_std: 0.1
 cycles: 1
 loss: half_square
-explore: 0.0
+explore: 0.1   # flip the applied force with this probability, learning only
