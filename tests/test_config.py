@@ -124,3 +124,26 @@ def test_least_squares_critic_rule_needs_a_critic_linear_in_its_weights():
     data["critic"].update(name="mlp", rule="rls")
     with pytest.raises(ConfigError, match=r"critic.rule='rls' is not allowed with critic.name='mlp'"):
         validate(data)
+
+
+@pytest.mark.parametrize("group", ["critic", "actor", "plant"])
+def test_every_group_option_lists_every_schema_field_so_any_override_composes(group):
+    import dataclasses
+
+    from slvsc_torch.config import ActorConfig, CriticConfig, PlantConfig
+
+    fields = {
+        f.name
+        for f in dataclasses.fields(
+            {"critic": CriticConfig, "actor": ActorConfig, "plant": PlantConfig}[group]
+        )
+    }
+    for option in sorted((Path(CONF) / group).glob("*.yaml")):
+        keys = set(OmegaConf.load(option))
+        assert keys == fields, f"{option.name}: missing {sorted(fields - keys)}"
+        composed(
+            [
+                f"{group}={option.stem}",
+                f"{group}.{sorted(fields)[0]}={OmegaConf.load(option)[sorted(fields)[0]]}",
+            ]
+        )

@@ -5,3 +5,8 @@ gradient: tanh
 init_std: 0.1
 cycles: 1
 explore: 0.1
+# remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
+centers: 7
+span: 3.0
+hidden: 6
+loss: half_square

@@ -6,3 +6,7 @@ init_std: 0.1
 cycles: 1
 loss: half_square
 explore: 0.1   # flip the applied force with this probability, learning only
+# remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
+centers: 7
+span: 3.0
+hidden: 6

@@ -2,3 +2,13 @@
 name: quadratic
 init_std: 0.1
 rule: sgd
+# remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
+centers: 7
+span: 3.0
+hidden: 6
+cycles: 1
+bellman: semi_gradient
+rls_p0: 1.0
+rls_forget: 1.0
+replay: 0
+replay_batch: 32
