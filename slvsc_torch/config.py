@@ -63,13 +63,7 @@ class SurfaceConfig:
 
     def check(self, n_coords: int) -> None:
         _positive("surface.c0", self.c0)
-        if len(self.delta) != n_coords:
-            raise ConfigError(
-                f"surface.delta={self.delta!r} is not allowed; it needs one value per generalized "
-                f"coordinate ({n_coords} for this plant)"
-            )
-        for i, d in enumerate(self.delta):
-            _positive(f"surface.delta[{i}]", d)
+        _per_component("surface.delta", self.delta, n_coords, "generalized coordinate", _positive)
 
 
 @dataclass
@@ -135,14 +129,11 @@ class FailureConfig:
     cost: float | None = 10.0  # Bellman target of a failed step; null: no terminal (paper silent)
 
     def check(self, state_dim: int) -> None:
-        if len(self.limits) != state_dim:
-            raise ConfigError(
-                f"failure.limits={self.limits!r} is not allowed; it needs one entry (a number or null) "
-                f"per state component ({state_dim} for this plant)"
-            )
-        for i, v in enumerate(self.limits):
-            if v is not None:
-                _positive(f"failure.limits[{i}]", v)
+        def limit(name, value):  # a number > 0, or null for no limit
+            if value is not None:
+                _positive(name, value)
+
+        _per_component("failure.limits", self.limits, state_dim, "state component (a number or null)", limit)
         if self.cost is not None:
             _non_negative("failure.cost", self.cost)
 
@@ -153,13 +144,7 @@ class InitConfig:
     half_width: list[float] = field(default_factory=lambda: [0.1, 0.0, 0.0, 0.0])
 
     def check(self, state_dim: int, prefix: str = "init") -> None:
-        if len(self.half_width) != state_dim:
-            raise ConfigError(
-                f"{prefix}.half_width={self.half_width!r} is not allowed; it needs one value per "
-                f"state component ({state_dim} for this plant)"
-            )
-        for i, w in enumerate(self.half_width):
-            _non_negative(f"{prefix}.half_width[{i}]", w)
+        _per_component(f"{prefix}.half_width", self.half_width, state_dim, "state component", _non_negative)
 
 
 @dataclass
@@ -267,6 +252,15 @@ def _non_negative(name: str, value: float) -> None:
 def _at_least(name: str, value: int, low: int) -> None:
     if value < low:
         raise ConfigError(f"{name}={value!r} is not allowed; it must be an integer >= {low}")
+
+
+def _per_component(name: str, values: list, n: int, what: str, check_each) -> None:
+    if len(values) != n:
+        raise ConfigError(
+            f"{name}={values!r} is not allowed; it needs one value per {what} ({n} for this plant)"
+        )
+    for i, v in enumerate(values):
+        check_each(f"{name}[{i}]", v)
 
 
 def _model_checks(prefix: str, cfg) -> None:
