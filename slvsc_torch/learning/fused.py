@@ -561,7 +561,7 @@ def _realized(spec: StepSpec, t: torch.Tensor) -> torch.Tensor:
     """
     if not spec.barriers:
         return t
-    return t.unsqueeze(1).expand(t.shape[0], 9, *t.shape[1:]).amax(1)
+    return t.unsqueeze(1).expand(t.shape[0], 2, *t.shape[1:]).amax(1)
 
 
 # --- the step ------------------------------------------------------------------------------------
