@@ -6,7 +6,8 @@ Four implementations of the same step, at each number of learners:
     (``loss.backward()``) and ``torch.optim.SGD``; written out plainly below (no batching, no fusion);
 (b) batched autograd: ``slvsc_torch.learning.Trainer.learn_step`` (all learners in one tensor program);
 (c) fused eager: ``slvsc_torch.learning.fused.FusedTrainer`` (closed-form gradients, no autograd);
-(d) fused compiled: the same step ``torch.compile``'d whole (``fullgraph=True``, ``dynamic=False``).
+(d) fused compiled: the same step ``torch.compile``'d whole (``fullgraph=True``, ``dynamic=False``),
+    one step per call, and ``--unroll`` steps per call (row "unrolled"; each still exactly one step).
 
 The models are those of the default config (``slvsc_torch.config.Config``) unless ``--critic`` /
 ``--actor`` say otherwise. Rates are medians over repeats after a warm-up; the compile time of (d) is
@@ -20,13 +21,18 @@ is measured on at most ``--plain-learners`` of them.
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
+
+if "--warm-cache" not in sys.argv:  # compile times from cold: inductor's caches in a fresh folder
+    os.environ["TORCHINDUCTOR_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_learn_inductor_")
+
 import argparse
 import math
-import os
 import resource
 import statistics
 import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -44,6 +50,7 @@ IMPLEMENTATIONS = {
     "b": "(b) batched autograd Trainer",
     "c": "(c) fused eager",
     "d": "(d) fused compiled",
+    "e": "(d) fused compiled, --unroll steps/call",
 }
 
 
@@ -220,16 +227,16 @@ def make_runner(impl: str, args, learners: int):
                 trainer.learn_step()
 
         return run, None, learners
-    fused = FusedTrainer(trainer, compile=impl == "d", unroll=args.unroll if impl == "d" else 1)
+    fused = FusedTrainer(trainer, compile=impl in "de", unroll=args.unroll if impl == "e" else 1)
     t = time.perf_counter()
     fused.learn(fused.unroll)  # compiles (d)
-    compile_s = time.perf_counter() - t if impl == "d" else None
+    compile_s = time.perf_counter() - t if impl in "de" else None
     return fused.learn, compile_s, learners
 
 
 def measure(impl: str, args, learners: int) -> dict:
     run, compile_s, stepped = make_runner(impl, args, learners)
-    unroll = args.unroll if impl == "d" else 1
+    unroll = args.unroll if impl == "e" else 1
     run(unroll)  # warm-up
     t = time.perf_counter()
     run(unroll)
@@ -275,10 +282,10 @@ def table(results: dict, sizes: list[int], key: str) -> list[str]:
 # --- memory: peak RSS of long runs, each in a fresh process ----------------------------------------
 def memory_child(args) -> None:
     trainer = library_trainer(args, args.learners_memory)
-    fused = FusedTrainer(trainer, compile=True)
-    fused.learn(1)
+    fused = FusedTrainer(trainer, compile=True, unroll=args.unroll)
+    fused.learn(args.unroll)
     after_compile = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    steps = round(args.child_seconds / trainer.plant.tau)
+    steps = round(args.child_seconds / trainer.plant.tau / args.unroll) * args.unroll
     t = time.perf_counter()
     fused.learn(steps)
     wall = time.perf_counter() - t
@@ -289,17 +296,25 @@ def memory_child(args) -> None:
 
 
 def memory(args) -> None:
-    print(f"## Peak RSS, fused compiled, learners={args.learners_memory} (a fresh process per case)\n")
+    print(
+        f"## Peak RSS, fused compiled ({args.unroll} steps/call), learners={args.learners_memory}, "
+        f"threads={args.threads} (a fresh process per case)\n"
+    )
     print("| learning (plant time) | steps | wall s | peak RSS after compile | peak RSS | RSS at end |")
     print("| --- | --- | --- | --- | --- | --- |")
     peaks = []
-    for seconds in (30.0, 300.0):
+    # a first child only compiles (a cold compile's own peak would hide the learning's); the timed
+    # children then load the compiled step from the cache they share
+    for seconds in (0.0, 30.0, 300.0):
         cmd = [sys.executable, __file__, "--memory-child", str(seconds), "--threads", str(args.threads)]
+        cmd += ["--unroll", str(args.unroll), "--warm-cache"]  # the children share this process's cache
         cmd += ["--device", args.device, "--learners-memory", str(args.learners_memory)]
         cmd += ["--critic", args.critic] if args.critic else []
         cmd += ["--actor", args.actor] if args.actor else []
         out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
         steps, wall, after, peak, now = out.split("RESULT")[1].split()
+        if seconds == 0.0:
+            continue
         peaks.append(int(peak))
         mib = [f"{int(v) / 1024:.0f} MiB" for v in (after, peak, now)]
         print(f"| {seconds:.0f} s | {steps} | {float(wall):.1f} | " + " | ".join(mib) + " |")
@@ -316,16 +331,20 @@ def main() -> None:
     p.add_argument("--actor", default=None, help="action model (default: the default config's)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--learners", type=int, nargs="+", default=None, help="default 1 256 4096 65536")
-    p.add_argument("--impl", default="abcd", help="which implementations to run (letters a-d)")
+    p.add_argument("--impl", default="abcde", help="which to run: a-d, and e for (d) unrolled")
     p.add_argument("--repeats", type=int, default=None, help="timed repeats (default 5, quick 3)")
     p.add_argument("--seconds", type=float, default=None, help="target seconds per repeat")
-    p.add_argument("--unroll", type=int, default=1, help="(d): steps per compiled call")
+    p.add_argument("--unroll", type=int, default=2, help="steps per compiled call of the unrolled (d)")
     p.add_argument("--plain-learners", type=int, default=64, help="(a) is measured on at most this many")
     p.add_argument("--memory", action="store_true", help="peak RSS for 30 s and 300 s of learning")
     p.add_argument("--learners-memory", type=int, default=4096)
+    p.add_argument(
+        "--warm-cache", action="store_true", help="reuse inductor's cache (compile times then lie)"
+    )
     p.add_argument("--memory-child", type=float, default=None, dest="child_seconds", help=argparse.SUPPRESS)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
+    IMPLEMENTATIONS["e"] = f"(d) fused compiled, {args.unroll} steps/call"
     if args.child_seconds is not None:
         return memory_child(args)
     if args.memory:
@@ -336,7 +355,8 @@ def main() -> None:
     cfg = config(args, 1)
     print(
         f"# bench_learn: critic={cfg.critic.name} actor={cfg.actor.name} dtype={cfg.dtype} "
-        f"device={args.device} threads={args.threads} torch={torch.__version__} unroll(d)={args.unroll}"
+        f"device={args.device} threads={args.threads} torch={torch.__version__} "
+        f"unrolled (d): {args.unroll} steps/call"
     )
     print(
         f"# load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs\n"
@@ -359,10 +379,11 @@ def main() -> None:
         for impl, label in IMPLEMENTATIONS.items():
             if (impl, 1) in results:
                 print(f"- {label}: {results[(impl, 1)]['ms_per_step']:.4f} ms")
-    compiled = [(n, r["compile_s"]) for (impl, n), r in results.items() if impl == "d"]
-    if compiled:
-        print("\n## Compile time of (d) (first call, per number of learners)\n")
-        print(", ".join(f"N={n}: {s:.1f} s" for n, s in compiled))
+    for impl in "de":
+        compiled = [(n, r["compile_s"]) for (i, n), r in results.items() if i == impl]
+        if compiled:
+            print(f"\n## Compile time of {IMPLEMENTATIONS[impl]} (first call, per number of learners)\n")
+            print(", ".join(f"N={n}: {s:.1f} s" for n, s in compiled))
     print(f"\n# load average at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
 
 
