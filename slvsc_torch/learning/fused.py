@@ -584,7 +584,7 @@ def fused_learn_step(
         v = a_cache = None
     else:
         v, a_cache = _actor(spec, wa, o)
-        u = _realized(spec, _hard(spec, v))
+        u = _hard(spec, v)
     if spec.explore > 0.0:  # Trainer's exploratory flips: the other element of Omega, -u
         draw = _uniform(consts.learner_hash, state.step_count, STREAM_EXPLORE, x.dtype)
         u = _realized(spec, torch.where(draw < spec.explore, -u, u))
@@ -595,14 +595,14 @@ def fused_learn_step(
     n = spec.n_coords
     s_next = spec.c0 * x_next[:, :n] + x_next[:, n:]
     U_next = _any(~(s_next.abs() < consts.delta.view(1, -1, 1)), x.dtype)  # utility(), Eq. (5)
-    U_next = _realized(spec, torch.where(failed, torch.ones_like(U_next), U_next))
+    U_next = torch.where(failed, torch.ones_like(U_next), U_next)
     e_a = torch.zeros_like(U_next)
     if not learn:
         J, e_c = critic_x(u / F)[0], torch.zeros_like(U_next)
     else:
         # critic, Eq. (15)-(16)
         o_next = _observe(spec, consts, x_next)
-        u_next = None if greedy else _realized(spec, _hard(spec, _actor(spec, wa, o_next)[0]))
+        u_next = None if greedy else _hard(spec, _actor(spec, wa, o_next)[0])
         for cycle in range(spec.critic_cycles):
             if cycle > 0:
                 critic_x = _critic_at(spec, wc, o)
