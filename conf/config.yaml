@@ -20,6 +20,7 @@ learning: true
 lr_critic: 0.03
 lr_actor: 0.03
 resume: null
+engine: fused       # or fused_compiled, or autograd (every option; the same numbers to round-off)
 
 surface:
   c0: 10.0          # the paper's k

@@ -22,9 +22,11 @@ from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.io.plots import save_states_png, states_figure
 from slvsc_torch.io.tensorboard import TensorBoardLogger
+from slvsc_torch.learning.fused import FusedTrainer, FusedUnsupported
+from slvsc_torch.learning.trainer import Trainer
 
 # Fields that may differ between a checkpoint and the run that continues or evaluates it.
-RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads")
+RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "engine")
 SHAPE_FIELDS = ("plant.name", "critic.name", "critic.centers", "critic.hidden", "actor.name")
 SHAPE_FIELDS += ("actor.centers", "actor.hidden", "learners")
 
@@ -100,6 +102,20 @@ def _progress(cfg: Config, total: int, initial: int):
     )
 
 
+def with_engine(cfg: Config, trainer: Trainer) -> Trainer | FusedTrainer:
+    """``trainer`` itself (``engine=autograd``) or a ``FusedTrainer`` driving it; one ConfigError if the
+    fused step does not cover this config (no silent fall-back)."""
+    if cfg.engine == "autograd":
+        return trainer
+    try:
+        return FusedTrainer(trainer, compile=cfg.engine == "fused_compiled")
+    except FusedUnsupported as exc:
+        reason = str(exc).splitlines()[0].removesuffix("; use the autograd Trainer")
+        raise ConfigError(
+            f"engine={cfg.engine!r} is not allowed with this config: {reason}; engine='autograd' covers it"
+        ) from None
+
+
 def train(cfg: Config, out_dir: str | Path) -> dict:
     """Learn for ``cfg.learn_s``, freeze, evaluate; write checkpoints, TensorBoard, metrics and plot.
 
@@ -112,16 +128,18 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
     plant = build_plant(cfg)
     controller = build_controller(cfg)
+    # the learning loop steps ``learner``; ``trainer`` (the same state after ``sync()``) is read at the end
     trainer = build_trainer(cfg, plant, controller)
+    learner = with_engine(cfg, trainer)
     n_steps = int(round(cfg.learn_s / plant.tau))
     ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
     dtype = dtype_of(cfg)
-    trajectory = torch.zeros(n_steps + 1, trainer.x.shape[-1], dtype=dtype, device=cfg.device)
+    trajectory = torch.zeros(n_steps + 1, learner.x.shape[-1], dtype=dtype, device=cfg.device)
     wall_before = 0.0
     if cfg.resume:
         data = load_checkpoint(cfg.resume, map_location=cfg.device)
         check_compatible(data["config"], to_dict(cfg), cfg.resume)
-        trainer.load_state_dict(data["trainer"])
+        learner.load_state_dict(data["trainer"])
         saved = data["trajectory"].to(cfg.device, dtype)
         k = min(saved.shape[0], trajectory.shape[0])
         trajectory[:k] = saved[:k]
@@ -129,7 +147,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         if "torch_rng" in data:
             torch.set_rng_state(data["torch_rng"])
     else:
-        trajectory[0] = trainer.x[0]
+        trajectory[0] = learner.x[0]
     logger = TensorBoardLogger(out_dir / "tensorboard") if cfg.log.tensorboard else None
 
     def checkpoint(learn_wall_s: float) -> None:
@@ -137,9 +155,9 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             ckpt_path,
             {
                 "config": to_dict(cfg),
-                "trainer": trainer.state_dict(),
-                "step": trainer.step_count,
-                "trajectory": trajectory[: trainer.step_count + 1].cpu(),
+                "trainer": learner.state_dict(),  # the Trainer's, whichever engine
+                "step": learner.step_count,
+                "trajectory": trajectory[: learner.step_count + 1].cpu(),
                 "learn_wall_s": learn_wall_s,
                 "torch_rng": torch.get_rng_state(),
             },
@@ -147,23 +165,25 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
 
     flag: dict = {}
     t0 = time.perf_counter()
-    with _stop_on_signals(flag), _progress(cfg, n_steps, trainer.step_count) as bar:
-        while trainer.step_count < n_steps:
+    with _stop_on_signals(flag), _progress(cfg, n_steps, learner.step_count) as bar:
+        while learner.step_count < n_steps:
             if "signum" in flag:
                 checkpoint(wall_before + time.perf_counter() - t0)
                 if logger:
                     logger.close()
                 raise Interrupted(flag["signum"])
-            record = logger is not None and trainer.step_count % cfg.log.every_steps == 0
-            stats = trainer.learn_step(record=record, learn=cfg.learning)
-            trajectory[trainer.step_count] = trainer.x[0]
+            record = logger is not None and learner.step_count % cfg.log.every_steps == 0
+            stats = learner.learn_step(record=record, learn=cfg.learning)
+            trajectory[learner.step_count] = learner.x[0]
             if stats is not None:
-                logger.log_step(trainer.step_count, stats, trainer.failures)
-            if trainer.step_count % ckpt_every == 0 and trainer.step_count < n_steps:
+                logger.log_step(learner.step_count, stats, learner.failures)
+            if learner.step_count % ckpt_every == 0 and learner.step_count < n_steps:
                 checkpoint(wall_before + time.perf_counter() - t0)
             bar.update(1)
     learn_wall = wall_before + time.perf_counter() - t0
     checkpoint(learn_wall)
+    if isinstance(learner, FusedTrainer):
+        trainer = learner.sync()  # weights (in ``controller``), x, counters, diverged: the learned state
 
     t1 = time.perf_counter()
     result = run_evaluation(cfg, plant, controller)

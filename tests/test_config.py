@@ -95,6 +95,7 @@ BAD = [
     ("actor.loss", "huber", "actor.loss"),
     ("actor.explore", 1.5, "actor.explore"),
     ("threads", 0, "threads"),
+    ("engine", "jax", "engine"),
 ]
 
 

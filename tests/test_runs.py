@@ -93,6 +93,7 @@ def test_evaluate_prints_the_same_metrics_for_the_checkpoint(run_dir, tmp_path):
         (["surface.delta=[1.0]"], "surface.delta=[1.0] is not allowed"),
         (["plant.integrator=leapfrog"], "plant.integrator='leapfrog' is not known"),
         (["resume=/nonexistent/last.pt"], "does not exist"),
+        (["critic.rule=rls"], "engine='fused' is not allowed with this config"),
     ],
 )
 def test_bad_input_to_train_is_one_line_and_a_nonzero_exit(args, phrase, tmp_path):
@@ -127,10 +128,11 @@ def test_a_two_job_multirun_writes_one_metrics_file_per_job(tmp_path):
     "options",
     [
         {},
-        {"critic.rule": "rls", "actor.name": "surface", "actor.explore": 0.1},
-        {"critic.replay": 30, "critic.replay_batch": 4},
+        {"engine": "autograd"},
+        {"critic.rule": "rls", "actor.name": "surface", "actor.explore": 0.1, "engine": "autograd"},
+        {"critic.replay": 30, "critic.replay_batch": 4, "engine": "autograd"},
     ],
-    ids=["sgd", "rls", "replay"],
+    ids=["sgd", "autograd", "rls", "replay"],
 )
 def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupted_run_ends(tmp_path, options):
     full = small_config(learn_s=0.8, **options)

@@ -794,6 +794,16 @@ class FusedTrainer:
     def controller(self) -> SelfLearningController:
         return self.sync().controller
 
+    @property
+    def x(self) -> torch.Tensor:
+        """The current plant states ``(N, 2n)`` (a copy; the wrapped trainer's is stale until ``sync``)."""
+        return from_blocked(self.state.x)
+
+    @property
+    def failures(self) -> torch.Tensor:
+        """Failures so far per learner ``(N,)`` (a copy, like ``x``)."""
+        return from_blocked(self.state.failures)
+
     def state_dict(self) -> dict:
         return self.sync().state_dict()
 
