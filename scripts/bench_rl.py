@@ -12,7 +12,9 @@ starts for a given seed; the test runs the float64 plant of the Gymnasium adapte
 are neither counted as training steps nor as training wall time (both are reported).
 
 - ``slvsc`` (this method): the project's default ``Config()`` (plus ``--override key=value``) with
-  ``seed=s``, ``learners=1``, trained online by the library's ``Trainer`` (failures restart the plant);
+  ``seed=s``, ``learners=1``, trained online by the library's ``Trainer`` (failures restart the plant),
+  stepped by ``--engine`` (default ``fused``: closed-form gradients, the same plant-step counts as
+  ``autograd``, a fraction of its wall time; ``fused_compiled`` would count compile time as training);
   every 1 s of plant time (50 steps) a frozen copy of the weights takes the test (and, for information
   only, the initial weights take it once before learning). Its plant steps are the
   learning steps so far, failures included. It may keep learning past ``learn_s`` (30 s) up to
@@ -32,6 +34,7 @@ Usage::
     python scripts/bench_rl.py                     # 10 seeds (0..9), all three methods
     python scripts/bench_rl.py --quick             # a smoke run (2 seeds, short tests; not the benchmark)
     python scripts/bench_rl.py --methods slvsc --override lr_actor=0.01 --seeds 3
+    python scripts/bench_rl.py --methods slvsc --engine autograd   # this method without FusedTrainer
 """
 
 from __future__ import annotations
@@ -55,10 +58,11 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of  # noqa: E402
-from slvsc_torch.config import Config, ConfigError, to_dict, validate  # noqa: E402
+from slvsc_torch.config import ENGINES, Config, ConfigError, to_dict, validate  # noqa: E402
 from slvsc_torch.control.controller import FrozenController  # noqa: E402
 from slvsc_torch.learning.trainer import STREAM_EVAL, random_states  # noqa: E402
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole  # noqa: E402
+from slvsc_torch.runner import with_engine  # noqa: E402
 
 METHODS = ("slvsc", "ppo", "dqn")
 EVAL_SEED = 20120  # the test starts' seed: fixed, apart from every training seed
@@ -142,20 +146,19 @@ def rng_states(ids: torch.Tensor, counter: torch.Tensor) -> torch.Tensor:
 
 
 # --- this method ---------------------------------------------------------------------------------
-def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float) -> RunResult:
+def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float, engine: str = "fused") -> RunResult:
     data = copy.deepcopy(cfg_data)
-    data.update(seed=seed, learners=1)
+    data.update(seed=seed, learners=1, engine=engine)
     cfg = validate(data)
     plant = build_plant(cfg)
-    controller = build_controller(cfg)
-    trainer = build_trainer(cfg, plant, controller)
+    trainer = with_engine(cfg, build_trainer(cfg, plant, build_controller(cfg)))  # Trainer or FusedTrainer
     dtype = dtype_of(cfg)
     every = max(1, int(round(OURS_CHECK_S / plant.tau)))
     cap = int(round(cap_s / plant.tau))
     learn_steps = int(round(cfg.learn_s / plant.tau))
 
     def frozen_test() -> bool:
-        frozen = FrozenController(controller.select(0))
+        frozen = FrozenController(trainer.controller.select(0))  # FusedTrainer: synced weights
         return test(lambda x: frozen(x.to(dtype)).to(torch.float64))
 
     untrained_passes = frozen_test()  # not a checkpoint: shows what the initial weights already do
@@ -184,6 +187,7 @@ def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float) -> RunRes
             "within_learn_s": passed and trainer.step_count <= learn_steps,
             "untrained_passes": untrained_passes,
             "cap_steps": cap,
+            "engine": engine,
         },
     )
 
@@ -359,6 +363,8 @@ def parse_overrides(items: list[str]) -> dict:
             raise ConfigError(f"override {item!r} is not key=value")
         if key in ("seed", "learners"):
             raise ConfigError(f"{key} is set by the benchmark (seed=0..N-1, learners=1); use --seeds")
+        if key == "engine":
+            raise ConfigError("engine is set by --engine")
         node = data
         *head, last = key.split(".")
         for part in head:
@@ -415,6 +421,9 @@ def main(argv: list[str] | None = None) -> int:
         "--override", nargs="*", default=[], metavar="KEY=VALUE", help="Config fields (plant.* also for SB3)"
     )
     ap.add_argument("--quick", action="store_true", help="smoke run: 2 seeds, 5-s tests, small budgets")
+    ap.add_argument(
+        "--engine", default="fused", choices=ENGINES, help="slvsc: the learning step's engine (fused)"
+    )
     ap.add_argument("--cap-s", type=float, default=300.0, help="slvsc: plant time cap, s (default 300)")
     ap.add_argument("--check-every", type=int, default=1024, help="SB3: env steps between tests (1024)")
     ap.add_argument("--episodes", type=int, default=5, help="test episodes per check (default 5)")
@@ -447,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
         for m in methods:
             t = time.perf_counter()
             if m == "slvsc":
-                r = run_slvsc(cfg_data, seed, test, args.cap_s)
+                r = run_slvsc(cfg_data, seed, test, args.cap_s, args.engine)
             else:
                 r = run_sb3(m, seed, plant_kwargs, test, args.check_every, budget)
             results.append(r)
@@ -475,8 +484,9 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"Criterion: first checkpoint whose deterministic controller survives {args.episode_s:g} s in each "
         f"of {args.episodes} test episodes from theta0 ~ U[-0.1, 0.1] (starts fixed per seed, shared by all "
-        f"methods). slvsc: seeds {seeds} with learners=1, test every {OURS_CHECK_S:g} s of plant time, cap "
-        f"{args.cap_s:g} s. SB3: RL Zoo CartPole-v1 hyperparameters, test every >= {args.check_every} env "
+        f"methods). slvsc: seeds {seeds} with learners=1, engine={args.engine}, test every "
+        f"{OURS_CHECK_S:g} s of plant time, cap {args.cap_s:g} s. SB3: RL Zoo CartPole-v1 hyperparameters, "
+        f"test every >= {args.check_every} env "
         f"steps, budget = the Zoo's n_timesteps{' (capped at 4096 by --quick)' if budget else ''}.\n"
     )
     print(table)
