@@ -68,6 +68,7 @@ def build_trainer(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearni
         critic_rule=cfg.critic.rule,
         rls_p0=cfg.critic.rls_p0,
         rls_forget=cfg.critic.rls_forget,
+        actor_on_failure=cfg.actor.update_on_failure,
     )
     return Trainer(
         plant,

@@ -108,6 +108,20 @@ def test_a_failure_restarts_the_plant_from_the_initial_distribution_and_is_count
     assert t.failures.sum() > 0  # an untrained controller drops the pole in 6 s
 
 
+@pytest.mark.parametrize("on_failure", [True, False])
+def test_the_action_model_learns_on_a_failing_step_only_when_asked_to(on_failure):
+    t = trainer(16, actor_on_failure=on_failure)
+    moved_on_failure = moved_otherwise = 0
+    for _ in range(300):
+        before = t.controller.actor.W.detach().clone()
+        out = t.learn_step(record=True)
+        moved = (t.controller.actor.W.detach() != before).any(-1)
+        moved_on_failure += int((moved & out["failed"]).sum())
+        moved_otherwise += int((moved & ~out["failed"]).sum())
+    assert t.failures.sum() > 0 and moved_otherwise > 0
+    assert (moved_on_failure > 0) == on_failure
+
+
 def test_learning_off_leaves_the_weights_at_their_initial_values():
     t = trainer(4)
     W0 = t.controller.critic.W.detach().clone()

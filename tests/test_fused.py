@@ -88,6 +88,8 @@ def test_fused_step_equals_the_autograd_step_for_every_critic_and_action_model(c
         {"actor_loss": "J"},
         {"explore": 0.2},
         {"explore": 0.2, "actor": "greedy"},
+        {"actor_on_failure": False},
+        {"actor_on_failure": False, "actor": "surface", "critic_cycles": 2, "actor_cycles": 2},
     ],
     ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()),
 )

@@ -24,6 +24,12 @@ Options beyond the paper (each off by default, so the default is the paper's one
   weights). The paper updates on the current sample only; replay re-uses the same online data so
   that the short 30 s of plant time teaches more (Si and Wang 2001 iterate many cycles per step).
   The buffer is part of ``state_dict`` (so checkpoints resume exactly).
+- ``actor_on_failure=False``: the action model is not updated on the step that fails. The paper is
+  silent; updating there (the default, the literal reading) makes the action model follow a critic
+  whose ``u`` dependence at the pre-failure state was just raised for the applied force, i.e. it
+  blames the last action for a failure that was decided many steps earlier. docs/results.md measures
+  it: on the default configuration it roughly halves the learners that learn the cart loop's sign
+  wrong.
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17); the gradient then no longer
   vanishes where the critic's estimate is near zero.
 - ``critic_rule="rls"``: the critic weights of a critic linear in its weights (``J = Wc . phi(x, u)``,
@@ -70,6 +76,7 @@ class ADHDPSettings:
     critic_rule: str = "sgd"
     rls_p0: float = 1.0
     rls_forget: float = 1.0
+    actor_on_failure: bool = True
 
 
 class ADHDP:
@@ -156,7 +163,14 @@ class ADHDP:
         ]
         return tuple(torch.cat((c, t), dim=1) for c, t in zip(cur, take, strict=True))
 
-    def _sgd(self, params: list[torch.nn.Parameter], loss: torch.Tensor, lr: float) -> None:
+    def _sgd(
+        self,
+        params: list[torch.nn.Parameter],
+        loss: torch.Tensor,
+        lr: float,
+        hold: torch.Tensor | None = None,
+    ) -> None:
+        """``W <- W - lr dE/dW`` per learner; learners where ``hold`` is set keep their weights."""
         grads = torch.autograd.grad(loss, params)
         with torch.no_grad():
             keep = (~self.diverged).to(params[0].dtype)
@@ -164,9 +178,12 @@ class ADHDP:
                 p - lr * g * keep.view(-1, *([1] * (p.dim() - 1))) for p, g in zip(params, grads, strict=True)
             ]
             finite = torch.stack([w.reshape(w.shape[0], -1).isfinite().all(1) for w in new]).all(0)
+            if hold is not None:
+                finite |= hold
             self.diverged |= ~finite
+            frozen = self.diverged if hold is None else self.diverged | hold
             for p, w in zip(params, new, strict=True):
-                p.copy_(torch.where(self.diverged.view(-1, *([1] * (p.dim() - 1))), p, w))
+                p.copy_(torch.where(frozen.view(-1, *([1] * (p.dim() - 1))), p, w))
 
     def _phi(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         ctrl = self.controller
@@ -247,7 +264,8 @@ class ADHDP:
                 with torch.enable_grad():
                     J_a = ctrl.J(bx, ctrl.action(bx))
                     loss = J_a if st.actor_loss == "J" else 0.5 * J_a**2
-                    self._sgd(actor_params, loss.mean(1).sum(), st.lr_actor)
+                    hold = None if st.actor_on_failure else failed
+                    self._sgd(actor_params, loss.mean(1).sum(), st.lr_actor, hold)
                 e_a = J_a[:, 0]
         return {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
 

@@ -82,6 +82,7 @@ _SETTINGS = {
     "bellman",
     "failure_cost",
     "actor_loss",  # "half_square" (Eq. 17) or "J"
+    "actor_on_failure",
     "replay",  # must be 0 (no replay buffer)
     "replay_batch",  # only read when replay > 0
     "replay_seed",  # only read when replay > 0
@@ -239,6 +240,7 @@ class StepSpec:
     failure_cost: float | None
     actor_loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
     explore: float = 0.0  # Trainer's probability of flipping the applied force during learning
+    actor_on_failure: bool = True  # False: the action model keeps its weights on a failing step
     barriers: bool = False  # store per-learner coefficients (see _realized); for torch.compile
 
 
@@ -303,6 +305,7 @@ def spec_of(trainer: Trainer) -> StepSpec:
         failure_cost=None if st.failure_cost is None else float(st.failure_cost),
         actor_loss=getattr(st, "actor_loss", "half_square"),
         explore=float(getattr(trainer, "explore", 0.0)),
+        actor_on_failure=bool(getattr(st, "actor_on_failure", True)),
     )
 
 
@@ -649,6 +652,8 @@ def fused_learn_step(
                 g_J = torch.ones_like(J_a) if spec.actor_loss == "J" else J_a  # dE_a/dJ
                 g_u = _critic_du(spec, wc, o, cache_a, g_J) / F
                 g_v = g_u * F * (1 - t * t) if "tanh" in (spec.output, spec.gradient) else g_u * F
+                if not spec.actor_on_failure:  # ADHDP's hold: a zero step leaves the weights exactly
+                    g_v = torch.where(failed, torch.zeros_like(g_v), g_v)
                 g_v = _realized(spec, g_v)
                 wa, diverged, _ = _sgd(wa, _actor_grads(spec, wa, a_cache, g_v), spec.lr_actor, diverged)
     step_count = state.step_count + 1
