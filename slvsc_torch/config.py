@@ -72,8 +72,8 @@ class SurfaceConfig:
 @dataclass
 class CriticConfig:
     name: str = "linear"  # "linear" (RBF(s) x (1, u)), "linear_xu", "quadratic", "raw" (paper-literal), "mlp"
-    centers: int = 7  # RBF centers per sliding coordinate ("linear")
-    span: float = 3.0  # RBF grid covers z = s/delta in [-span, span] ("linear")
+    centers: int = 9  # RBF centers per sliding coordinate ("linear")
+    span: float = 2.5  # RBF grid covers z = s/delta in [-span, span] ("linear")
     hidden: int = 6  # hidden tanh units ("mlp")
     init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
     cycles: int = 1  # critic updates per sampling step ("sgd")
@@ -113,7 +113,8 @@ class ActorConfig:
     init_std: float = 0.1
     cycles: int = 1  # action-model updates per sampling step
     loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
-    explore: float = 0.1  # probability of flipping the applied force, during learning only
+    explore: float = 0.05  # probability of flipping the applied force, during learning only
+    update_on_failure: bool = False  # also update the action model on the step that fails (the paper's)
 
     def check(self) -> None:
         _one_of("actor.name", self.name, ACTORS)
@@ -197,7 +198,7 @@ class Config:
     device: str = "cpu"  # "cpu" or "cuda"
     dtype: str = "float32"  # "float32" or "float64"
     threads: int = 1  # torch intra-op threads (see README: one per job in parallel sweeps)
-    gamma: float = 0.95  # discount factor of Eq. (6), 0 < gamma < 1
+    gamma: float = 0.9  # discount factor of Eq. (6), 0 < gamma < 1 (Section 5.2: 0.95)
     learn_s: float = 30.0  # seconds of plant time of online learning (Section 5.2: 30 s)
     learning: bool = True  # false: weights stay at their initial values (the untrained baseline)
     lr_critic: float = 0.03  # l_c of Eq. (16)

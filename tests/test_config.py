@@ -19,9 +19,9 @@ def composed(overrides=(), name="config"):
     return data
 
 
-def test_default_config_keeps_section_5_2s_settings_but_the_cart_band():
+def test_default_config_keeps_section_5_2s_settings_but_the_cart_band_and_gamma():
     cfg = validate(composed())
-    assert (cfg.gamma, cfg.surface.c0, cfg.plant.tau) == (0.95, 10.0, 0.02)
+    assert (cfg.gamma, cfg.surface.c0, cfg.plant.tau) == (0.9, 10.0, 0.02)  # Section 5.2: gamma 0.95
     assert (cfg.lr_critic, cfg.lr_actor, cfg.learn_s, cfg.plant.force_mag) == (0.03, 0.03, 30.0, 10.0)
     assert cfg.surface.delta == [2.0, 12.0]  # the paper's delta2 = 24 lets the cart drift off
 
@@ -29,6 +29,7 @@ def test_default_config_keeps_section_5_2s_settings_but_the_cart_band():
 def test_paper_experiment_restores_the_papers_band_and_no_exploration():
     cfg = validate(composed(["+experiment=paper"]))
     assert cfg.surface.delta == [2.0, 24.0] and cfg.actor.explore == 0.0
+    assert cfg.gamma == 0.95 and cfg.failure.cost == 20.0 and cfg.actor.update_on_failure
 
 
 def test_yaml_defaults_agree_with_the_schema_defaults():

@@ -9,4 +9,5 @@ hidden: 6
 init_std: 0.1
 cycles: 1
 loss: half_square
-explore: 0.1
+explore: 0.05
+update_on_failure: false   # true: also update the action model on the failing step (the paper is silent)

@@ -1,7 +1,7 @@
-# J = Wc . [psi(s/delta), psi(s/delta) u/F], psi: 7x7 Gaussian RBF grid (linear in Wc).
+# J = Wc . [psi(s/delta), psi(s/delta) u/F], psi: 9x9 Gaussian RBF grid on [-2.5, 2.5]^2 (linear in Wc).
 name: linear
-centers: 7
-span: 3.0
+centers: 9
+span: 2.5
 init_std: 0.1
 cycles: 1
 bellman: semi_gradient   # semi_gradient | residual

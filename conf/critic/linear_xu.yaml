@@ -1,7 +1,7 @@
 # J = Wc . [psi(z), psi(z) u/F, x~ u/F]: the RBF critic plus state-times-action terms.
 name: linear_xu
-centers: 7
-span: 3.0
+centers: 9
+span: 2.5
 init_std: 0.1
 rule: sgd
 # remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:

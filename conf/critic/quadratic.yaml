@@ -3,8 +3,8 @@ name: quadratic
 init_std: 0.1
 rule: sgd
 # remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
-centers: 7
-span: 3.0
+centers: 9
+span: 2.5
 hidden: 6
 cycles: 1
 bellman: semi_gradient

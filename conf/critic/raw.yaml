@@ -4,8 +4,8 @@ init_std: 0.1
 cycles: 1
 bellman: semi_gradient
 # remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
-centers: 7
-span: 3.0
+centers: 9
+span: 2.5
 hidden: 6
 rule: sgd
 rls_p0: 1.0

@@ -10,5 +10,7 @@ surface:
   delta: [2.0, 24.0]
 failure:
   cost: 20.0
+gamma: 0.95
 actor:
   explore: 0.0
+  update_on_failure: true
