@@ -33,7 +33,7 @@ def fixed(learners: int, seed: int) -> None:
     cfg = Config(learners=learners, seed=seed)
     plant = build_plant(cfg)
     print("| a | success | episodes failed |\n|---|---|---|")
-    for a in (-0.1, -0.01, 0.0, 0.005, 0.01, 0.05, 0.1, 0.3, 0.5, 1.0):
+    for a in (-0.1, -0.01, 0.0, 0.005, 0.01, 0.05, 0.1, 0.3, 0.4, 0.5, 1.0):
         law = FixedLaw(learners, a, cfg.surface.c0, cfg.surface.delta, cfg.plant.force_mag)
         r = run_evaluation(cfg, plant, law)
         print(f"| {a} | {r.success.float().mean():.3f} | {r.failed.float().mean():.3f} |")
@@ -48,12 +48,27 @@ def from_checkpoint(path: str) -> None:
     ctrl.load_state_dict(data["trainer"]["controller"])
     r = run_evaluation(cfg, build_plant(cfg), ctrl)
     W = ctrl.actor.W.detach()
-    right = (W[:, 0] > 0) & (W[:, 1] / W[:, 0] > 0)
+    ratio = W[:, 1] / W[:, 0]
+    right = (W[:, 0] > 0) & (ratio > 0)
     print("| cart-loop sign (w1 > 0 and w2/w1 > 0) | learners | success |\n|---|---|---|")
     for name, mask in (("right", right), ("wrong", ~right)):
-        k = int(mask.sum())
-        rate = r.success[mask].float().mean().item() if k else float("nan")
-        print(f"| {name} | {k} | {rate:.3f} |")
+        print(f"| {name} | {int(mask.sum())} | {_rate(r.success, mask)} |")
+    # u = F sign(w1 s1/delta1 + w2 s2/delta2) is the fixed law of `fixed` with a = (w2/w1) delta1/delta2
+    scale = float(cfg.surface.delta[0] / cfg.surface.delta[1])
+    edges = [0.0, 0.005, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6, float("inf")]
+    print("\n| learned a = (w2/w1) delta1/delta2 (w1 > 0) | learners | success |\n|---|---|---|")
+    a = ratio * scale
+    rows = [("w1 <= 0", W[:, 0] <= 0), ("a < 0", (W[:, 0] > 0) & (a < 0))]
+    rows += [
+        (f"[{lo:g}, {hi:g})", (W[:, 0] > 0) & (a >= lo) & (a < hi))
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True)
+    ]
+    for name, mask in rows:
+        print(f"| {name} | {int(mask.sum())} | {_rate(r.success, mask)} |")
+
+
+def _rate(success: torch.Tensor, mask: torch.Tensor) -> str:
+    return f"{success[mask].float().mean().item():.3f}" if mask.any() else "-"
 
 
 def main(argv=None) -> int:

@@ -86,6 +86,21 @@ def test_evaluate_prints_the_same_metrics_for_the_checkpoint(run_dir, tmp_path):
     assert again["final_abs_theta_max"] == metrics["final_abs_theta_max"]
 
 
+def test_diagnose_splits_a_checkpoints_learners_by_the_learned_cart_loop_gain(run_dir):
+    out, metrics = run_dir
+    proc = run_script("diagnose.py", "checkpoint", str(out / "checkpoints" / "last.pt"))
+    rows = [line.split("|") for line in proc.stdout.splitlines() if line.startswith("| ")]
+    by_sign = {r[1].strip(): int(r[2]) for r in rows if r[1].strip() in ("right", "wrong")}
+    assert sum(by_sign.values()) == 3  # QUICK has 3 learners
+    gain_rows = [r for r in rows if r[1].strip().startswith(("w1", "a <", "["))]
+    assert sum(int(r[2]) for r in gain_rows) == 3
+
+
+def test_diagnose_refuses_a_missing_checkpoint_in_one_line(tmp_path):
+    proc = run_script("diagnose.py", "checkpoint", str(tmp_path / "none.pt"), check=False)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+
+
 @pytest.mark.parametrize(
     ("args", "phrase"),
     [
