@@ -1,7 +1,7 @@
-# Main job: paper Section 5.2's settings (c0, tau, step sizes, 30 s of learning) with the model and
-# learning choices measured in docs/results.md: RBF-linear critic (9 x 9 grid), surface action model
-# (u = F sign(Wa . s/delta)), cart band delta2 = 12 instead of 24, gamma 0.9 instead of 0.95, failure
-# cost 10 = 1/(1 - gamma), 5% action flips during learning, no action-model update on a failing step.
+# Main job: paper Section 5.2's settings (gamma, c0, tau, step sizes, 30 s of learning) with the model
+# and learning choices measured in docs/results.md: RBF-linear critic (9 x 9 grid), surface action
+# model (u = F sign(Wa . s/delta)), cart band delta2 = 12 instead of 24, failure cost 10, 5% action
+# flips during learning, no action-model update on a failing step.
 # `+experiment=paper` reads Section 5.2 literally.
 # Every field is validated by slvsc_torch/config.py before any work starts.
 defaults:
@@ -15,7 +15,7 @@ learners: 1000
 device: cpu
 dtype: float32
 threads: 1
-gamma: 0.9            # Section 5.2: 0.95; see docs/results.md
+gamma: 0.95
 learn_s: 30.0
 learning: true
 lr_critic: 0.03

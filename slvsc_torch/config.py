@@ -198,7 +198,7 @@ class Config:
     device: str = "cpu"  # "cpu" or "cuda"
     dtype: str = "float32"  # "float32" or "float64"
     threads: int = 1  # torch intra-op threads (see README: one per job in parallel sweeps)
-    gamma: float = 0.9  # discount factor of Eq. (6), 0 < gamma < 1 (Section 5.2: 0.95)
+    gamma: float = 0.95  # discount factor of Eq. (6), 0 < gamma < 1 (Section 5.2: 0.95)
     learn_s: float = 30.0  # seconds of plant time of online learning (Section 5.2: 30 s)
     learning: bool = True  # false: weights stay at their initial values (the untrained baseline)
     lr_critic: float = 0.03  # l_c of Eq. (16)

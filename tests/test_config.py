@@ -19,9 +19,9 @@ def composed(overrides=(), name="config"):
     return data
 
 
-def test_default_config_keeps_section_5_2s_settings_but_the_cart_band_and_gamma():
+def test_default_config_keeps_section_5_2s_settings_but_the_cart_band():
     cfg = validate(composed())
-    assert (cfg.gamma, cfg.surface.c0, cfg.plant.tau) == (0.9, 10.0, 0.02)  # Section 5.2: gamma 0.95
+    assert (cfg.gamma, cfg.surface.c0, cfg.plant.tau) == (0.95, 10.0, 0.02)
     assert (cfg.lr_critic, cfg.lr_actor, cfg.learn_s, cfg.plant.force_mag) == (0.03, 0.03, 30.0, 10.0)
     assert cfg.surface.delta == [2.0, 12.0]  # the paper's delta2 = 24 lets the cart drift off
 
