@@ -2,6 +2,7 @@
 
 python scripts/diagnose.py fixed                 # u = F sign(s1 + a s2) for several a
 python scripts/diagnose.py checkpoint PATH       # surface action models: success by sign of w2/w1
+python scripts/diagnose.py learning [KEY=VALUE ...] # what the failing learners saw while learning
 """
 
 from __future__ import annotations
@@ -11,8 +12,8 @@ import sys
 
 import torch
 
-from slvsc_torch.build import build_controller, build_plant, run_evaluation
-from slvsc_torch.config import Config, validate
+from slvsc_torch.build import build_controller, build_plant, build_trainer, run_evaluation
+from slvsc_torch.config import Config, ConfigError, validate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
 
 
@@ -67,6 +68,63 @@ def from_checkpoint(path: str) -> None:
         print(f"| {name} | {int(mask.sum())} | {_rate(r.success, mask)} |")
 
 
+def learning(overrides: list[str]) -> None:
+    """Learn with the default config (plus ``overrides``), recording per learner the steps with cost
+    (U = 1) and failures, and how far the learned cart-loop gain moved after the first 2 s."""
+    from omegaconf import OmegaConf
+    from omegaconf.errors import OmegaConfBaseException
+
+    from slvsc_torch.learning.fused import fast_trainer
+
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(Config()), OmegaConf.from_dotlist(overrides))
+    except (OmegaConfBaseException, ValueError) as exc:
+        raise ConfigError(f"overrides {overrides!r} are not valid: {str(exc).splitlines()[0]}") from None
+    cfg = validate(OmegaConf.to_container(merged))
+    if cfg.actor.name != "surface":
+        raise ConfigError(f"actor.name={cfg.actor.name!r} is not allowed here; this needs 'surface'")
+    plant, ctrl = build_plant(cfg), build_controller(cfg)
+    trainer = fast_trainer(build_trainer(cfg, plant, ctrl))
+    scale = float(cfg.surface.delta[0] / cfg.surface.delta[1])
+    n_steps, early = int(round(cfg.learn_s / plant.tau)), int(round(2.0 / plant.tau))
+    cost_steps = torch.zeros(cfg.learners)
+    late_cost = torch.zeros(cfg.learners)
+    a_early = None
+    for k in range(n_steps):
+        rec = trainer.learn_step(record=True)
+        costly = (rec["U"] > 0).float()
+        cost_steps += costly
+        if k >= early:
+            late_cost += costly
+        if k + 1 == early:
+            W = trainer.controller.actor.W.detach()
+            a_early = W[:, 1] / W[:, 0] * scale
+    trainer = trainer.sync() if hasattr(trainer, "sync") else trainer
+    r = run_evaluation(cfg, plant, ctrl)
+    W = ctrl.actor.W.detach()
+    a = W[:, 1] / W[:, 0] * scale
+    moved = (a - a_early).abs() if a_early is not None else torch.full_like(a, float("nan"))
+    print(
+        "| learned a (w1 > 0) | learners | success | failures while learning (mean) | steps with cost "
+        "(median) | no cost after 2 s | median abs(a - a at 2 s) |\n|---|---|---|---|---|---|---|"
+    )
+    rows = [
+        ("w1 <= 0", W[:, 0] <= 0),
+        ("a < 0.005", (W[:, 0] > 0) & (a < 0.005)),
+        ("[0.005, 0.4)", (W[:, 0] > 0) & (a >= 0.005) & (a < 0.4)),
+        (">= 0.4", (W[:, 0] > 0) & (a >= 0.4)),
+    ]
+    for name, m in rows:
+        if not m.any():
+            print(f"| {name} | 0 | - | - | - | - | - |")
+            continue
+        print(
+            f"| {name} | {int(m.sum())} | {_rate(r.success, m)} | {trainer.failures[m].float().mean():.2f} "
+            f"| {cost_steps[m].median():.0f} | {int((late_cost[m] == 0).sum())} | {moved[m].median():.3f} |"
+        )
+    print(f"\nsuccess {r.success.float().mean():.3f} over {cfg.learners} learners, seed {cfg.seed}")
+
+
 def _rate(success: torch.Tensor, mask: torch.Tensor) -> str:
     return f"{success[mask].float().mean().item():.3f}" if mask.any() else "-"
 
@@ -79,11 +137,18 @@ def main(argv=None) -> int:
     f.add_argument("--seed", type=int, default=0)
     c = sub.add_parser("checkpoint")
     c.add_argument("path")
+    e = sub.add_parser("learning")
+    e.add_argument("overrides", nargs="*", help="config overrides KEY=VALUE (e.g. seed=100)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     try:
-        fixed(args.learners, args.seed) if args.what == "fixed" else from_checkpoint(args.path)
-    except CheckpointError as exc:
+        if args.what == "fixed":
+            fixed(args.learners, args.seed)
+        elif args.what == "checkpoint":
+            from_checkpoint(args.path)
+        else:
+            learning(args.overrides)
+    except (CheckpointError, ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -96,6 +96,14 @@ def test_diagnose_splits_a_checkpoints_learners_by_the_learned_cart_loop_gain(ru
     assert sum(int(r[2]) for r in gain_rows) == 3
 
 
+def test_diagnose_learning_accounts_for_every_learner_and_refuses_unknown_keys():
+    proc = run_script("diagnose.py", "learning", *QUICK, "learners=5", "learn_s=2.5")
+    rows = [line.split("|") for line in proc.stdout.splitlines() if line.startswith("| ") and "---" not in line]
+    assert sum(int(r[2]) for r in rows[1:]) == 5
+    bad = run_script("diagnose.py", "learning", "gama=0.9", check=False)
+    assert bad.returncode == 2 and "gama" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
 def test_diagnose_refuses_a_missing_checkpoint_in_one_line(tmp_path):
     proc = run_script("diagnose.py", "checkpoint", str(tmp_path / "none.pt"), check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
