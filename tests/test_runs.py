@@ -98,7 +98,8 @@ def test_diagnose_splits_a_checkpoints_learners_by_the_learned_cart_loop_gain(ru
 
 def test_diagnose_learning_accounts_for_every_learner_and_refuses_unknown_keys():
     proc = run_script("diagnose.py", "learning", *QUICK, "learners=5", "learn_s=2.5")
-    rows = [line.split("|") for line in proc.stdout.splitlines() if line.startswith("| ") and "---" not in line]
+    lines = proc.stdout.splitlines()
+    rows = [line.split("|") for line in lines if line.startswith("| ") and "---" not in line]
     assert sum(int(r[2]) for r in rows[1:]) == 5
     bad = run_script("diagnose.py", "learning", "gama=0.9", check=False)
     assert bad.returncode == 2 and "gama" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
