@@ -838,7 +838,10 @@ class FusedTrainer:
             self._fns[key] = torch.compile(fn, **self.compile_kwargs) if self.compile else fn
         return self._fns[key]
 
-    @torch.no_grad()
+    # inference_mode rather than no_grad: no version counters or autograd metadata on the step's
+    # temporaries: at one learner the eager step takes 0.70 ms instead of 1.01 (medians side by side);
+    # the state tensors themselves are ordinary tensors, updated in place.
+    @torch.inference_mode()
     def learn_step(self, record: bool = False, learn: bool = True) -> dict[str, torch.Tensor] | None:
         """``Trainer.learn_step`` (same semantics, and the same record with ``record=True``)."""
         stats = self._fn(1, record, learn)(self.state, self.consts)
@@ -847,7 +850,7 @@ class FusedTrainer:
             return None
         return {k: from_blocked(v) for k, v in stats.items()}
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def learn(self, steps: int, learn: bool = True) -> None:
         """``steps`` calls of ``learn_step()``, ``unroll`` steps per (compiled) call."""
         k = self.unroll
