@@ -17,7 +17,9 @@ another order, which is where the round-off differences come from.
 ``fused_learn_step`` is a pure function of tensors (weights, states, counters -> new tensors) with no
 ``.item()`` and no Python branch on a tensor value, so ``torch.compile`` takes the whole step (plant,
 both updates, divergence guard, restarts) as one graph (``fullgraph=True``, ``dynamic=False``), even
-several steps per call. Its tensors are *blocked*: learner ``b * L + l`` sits at ``[b, ..., l]``, so
+several steps per call. (The one exception, ``StepSpec.lazy_restart``, is for the eager step only:
+it skips drawing restart states on a step where no learner failed, a fifth of the eager step at one
+learner.) Its tensors are *blocked*: learner ``b * L + l`` sits at ``[b, ..., l]``, so
 that every operation is elementwise across the ``L`` lanes (one SIMD register for ``L = 16``) and one
 block's weights are contiguous.
 
@@ -242,6 +244,7 @@ class StepSpec:
     explore: float = 0.0  # Trainer's probability of flipping the applied force during learning
     actor_on_failure: bool = True  # False: the action model keeps its weights on a failing step
     barriers: bool = False  # store per-learner coefficients (see _realized); for torch.compile
+    lazy_restart: bool = False  # eager only: draw restart states only on a step where a learner failed
 
 
 class FusedState(NamedTuple):
@@ -657,9 +660,13 @@ def fused_learn_step(
                 g_v = _realized(spec, g_v)
                 wa, diverged, _ = _sgd(wa, _actor_grads(spec, wa, a_cache, g_v), spec.lr_actor, diverged)
     step_count = state.step_count + 1
-    restart = restart_states(consts.learner_hash, step_count, consts.half_width)
+    if spec.lazy_restart and not bool(failed.any()):  # a Python branch on a tensor: eager only
+        x_new = x_next.contiguous()
+    else:
+        restart = restart_states(consts.learner_hash, step_count, consts.half_width)
+        x_new = torch.where(failed.unsqueeze(1), restart, x_next).contiguous()
     new = FusedState(
-        x=torch.where(failed.unsqueeze(1), restart, x_next).contiguous(),
+        x=x_new,
         step_count=step_count,
         failures=state.failures + failed.long(),
         diverged=diverged,
@@ -726,7 +733,7 @@ class FusedTrainer:
         if int(lanes) != lanes or lanes < 1 or n % lanes:
             raise ValueError(f"lanes={lanes!r} is not allowed; it must divide the number of learners ({n})")
         self.trainer = trainer
-        self.spec = dataclasses.replace(spec_of(trainer), barriers=bool(compile))
+        self.spec = dataclasses.replace(spec_of(trainer), barriers=bool(compile), lazy_restart=not compile)
         self.compile, self.unroll, self.lanes = bool(compile), int(unroll), int(lanes)
         kwargs = dict(compile_kwargs or {})
         options = {**COMPILE_OPTIONS, **kwargs.pop("options", {})}
