@@ -28,8 +28,7 @@ Options beyond the paper (each off by default, so the default is the paper's one
   silent; updating there (the default, the literal reading) makes the action model follow a critic
   whose ``u`` dependence at the pre-failure state was just raised for the applied force, i.e. it
   blames the last action for a failure that was decided many steps earlier. docs/results.md measures
-  it: on the default configuration it roughly halves the learners that learn the cart loop's sign
-  wrong.
+  it: updating there costs the default 2 points of success (0.949 against 0.969 on seed 100).
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17); the gradient then no longer
   vanishes where the critic's estimate is near zero.
 - ``critic_rule="rls"``: the critic weights of a critic linear in its weights (``J = Wc . phi(x, u)``,
