@@ -13,7 +13,21 @@ from slvsc_torch.control.batched import BatchedMLP, LearnerModule, per_learner
 from slvsc_torch.control.features import RBFGrid, action_product
 
 
-class LinearCritic(LearnerModule):
+class LinearInWeights(LearnerModule):
+    """A critic linear in one weight tensor: ``J = W . phi(obs, u)``; subclasses define ``phi``
+    (which ``critic_rule="rls"`` also uses)."""
+
+    W: nn.Parameter
+
+    def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        phi = self.phi(obs, u)
+        return (phi * per_learner(self.W, phi)).sum(-1)
+
+
+class LinearCritic(LinearInWeights):
     """Linear in its weights: ``J = Wc . [psi(z), psi(z) u/F]`` with ``psi`` Gaussian RBFs of ``z``.
 
     The product term lets ``dJ/du = Wc_u . psi(z) / F`` change sign across states, so the critic can
@@ -32,12 +46,8 @@ class LinearCritic(LearnerModule):
         """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
         return action_product(self.features(obs), u)
 
-    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        phi = self.phi(obs, u)
-        return (phi * per_learner(self.W, phi)).sum(-1)
 
-
-class StateActionRBFCritic(LearnerModule):
+class StateActionRBFCritic(LinearInWeights):
     """``LinearCritic`` plus action terms in the whole normalized state: ``J = Wc . [psi(z), psi(z) u/F,
     x~ u/F]``.
 
@@ -60,10 +70,6 @@ class StateActionRBFCritic(LearnerModule):
         psi = self.features(obs[..., :n] + obs[..., n:])
         return torch.cat((action_product(psi, u), obs * u), dim=-1)
 
-    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        phi = self.phi(obs, u)
-        return (phi * per_learner(self.W, phi)).sum(-1)
-
 
 class RawLinearCritic(LearnerModule):
     """The paper's literal reading: ``J = Wc . [x, u/F, 1]``.
@@ -83,7 +89,7 @@ class RawLinearCritic(LearnerModule):
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
-class QuadraticCritic(LearnerModule):
+class QuadraticCritic(LinearInWeights):
     """Linear in its weights, quadratic in the normalized state: ``J = Wc . [m(x~), m(x~) u/F]``.
 
     ``m`` holds 1, every ``x~_i`` and every product ``x~_i x~_j`` (``i <= j``) of the state scaled by
@@ -108,10 +114,6 @@ class QuadraticCritic(LearnerModule):
     def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
         return action_product(self.monomials(obs), u)
-
-    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        phi = self.phi(obs, u)
-        return (phi * per_learner(self.W, phi)).sum(-1)
 
 
 class MLPCritic(LearnerModule):
