@@ -60,8 +60,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of  # noqa: E402
 from slvsc_torch.config import ENGINES, Config, ConfigError, to_dict, validate  # noqa: E402
 from slvsc_torch.control.controller import FrozenController  # noqa: E402
-from slvsc_torch.learning.trainer import STREAM_EVAL, random_states  # noqa: E402
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole  # noqa: E402
+from slvsc_torch.rng import STREAM_EVAL, random_states  # noqa: E402
 from slvsc_torch.runner import with_engine  # noqa: E402
 
 METHODS = ("slvsc", "ppo", "dqn")

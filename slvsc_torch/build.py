@@ -16,9 +16,7 @@ from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
 from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import PLANTS
 from slvsc_torch.plants.base import EulerLagrangePlant
-
-STREAM_CRITIC_INIT = 100
-STREAM_ACTOR_INIT = 200
+from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_CRITIC_INIT
 
 
 def dtype_of(cfg: Config) -> torch.dtype:

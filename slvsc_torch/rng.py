@@ -14,6 +14,14 @@ import torch
 
 _MASK = 0xFFFFFFFF
 
+# The streams: one per kind of draw, so that no two kinds ever share a random number.
+STREAM_INIT = 1  # learning starts and restarts after a failure
+STREAM_EVAL = 2  # evaluation episode starts
+STREAM_EXPLORE = 3  # exploratory action flips during learning
+STREAM_REPLAY = 5  # replayed transitions (critic.replay > 0)
+STREAM_CRITIC_INIT = 100  # initial critic weights
+STREAM_ACTOR_INIT = 200  # initial action-model weights
+
 
 def _mul32(h: torch.Tensor, c: int) -> torch.Tensor:
     lo, hi = c & 0xFFFF, c >> 16
@@ -47,3 +55,15 @@ def normal(seed, learner, counter, stream, dtype=torch.float32) -> torch.Tensor:
     u2 = uniform(seed, learner, counter, 2 * stream + 2, torch.float64)
     r = torch.sqrt(-2.0 * torch.log1p(-u1))
     return (r * torch.cos(2.0 * math.pi * u2)).to(dtype)
+
+
+def random_states(seed, learner_ids, counter, half_width, stream, dtype) -> torch.Tensor:
+    """States uniform in ``[-half_width, half_width]`` per component (zero width gives 0).
+
+    ``learner_ids`` and ``counter`` broadcast; the draw for one (learner, counter) pair never depends
+    on the others.
+    """
+    half_width = torch.as_tensor(half_width, dtype=dtype, device=learner_ids.device)
+    comp = torch.arange(half_width.numel(), device=learner_ids.device)
+    u = uniform(seed, learner_ids.unsqueeze(-1), counter.unsqueeze(-1) * 64 + comp, stream, dtype)
+    return (2.0 * u - 1.0) * half_width

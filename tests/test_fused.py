@@ -19,8 +19,9 @@ from slvsc_torch.learning.fused import (
     restart_states,
     to_blocked,
 )
-from slvsc_torch.learning.trainer import STREAM_INIT, Trainer, random_states
+from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import CartPole
+from slvsc_torch.rng import STREAM_INIT, random_states
 
 LIMITS = [math.radians(12), 2.4, math.inf, math.inf]
 F64 = torch.float64

@@ -13,8 +13,8 @@ import torch
 
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.evaluation.metrics import wilson_interval
-from slvsc_torch.learning.trainer import STREAM_EVAL, out_of_bounds, random_states
-from slvsc_torch.plants.base import EulerLagrangePlant
+from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
+from slvsc_torch.rng import STREAM_EVAL, random_states
 
 
 @dataclass

@@ -56,7 +56,6 @@ from slvsc_torch.control.surface import sliding_surface, utility
 BELLMAN = ("semi_gradient", "residual")
 ACTOR_LOSSES = ("half_square", "J")
 CRITIC_RULES = ("sgd", "rls")
-STREAM_REPLAY = 5
 
 
 @dataclass
@@ -151,7 +150,7 @@ class ADHDP:
         n, b = x.shape[0], self.settings.replay_batch - 1
         ids = torch.arange(n, device=x.device).view(n, 1)
         counter = (self._writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
-        draw = rng.uniform(self.settings.replay_seed, ids, counter, STREAM_REPLAY, torch.float64)
+        draw = rng.uniform(self.settings.replay_seed, ids, counter, rng.STREAM_REPLAY, torch.float64)
         idx = (draw * self._filled).long().clamp_max(self._filled - 1)
         buf = self._buffer
         take = [

@@ -47,7 +47,8 @@ from slvsc_torch.control.critic import LinearCritic, MLPCritic, RawLinearCritic
 from slvsc_torch.control.features import RBFGrid
 from slvsc_torch.control.omega import OutputMap
 from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
-from slvsc_torch.learning.trainer import STREAM_EXPLORE, STREAM_INIT, Trainer
+from slvsc_torch.learning.trainer import Trainer
+from slvsc_torch.rng import STREAM_EXPLORE, STREAM_INIT
 
 Tensors = tuple[torch.Tensor, ...]
 

@@ -11,28 +11,8 @@ import torch
 from slvsc_torch import rng
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.learning.adhdp import ADHDP, transition_cost
-from slvsc_torch.plants.base import EulerLagrangePlant
-
-STREAM_INIT = 1  # learning starts and restarts after a failure
-STREAM_EVAL = 2  # evaluation episode starts
-STREAM_EXPLORE = 3  # exploratory action flips during learning
-
-
-def random_states(seed, learner_ids, counter, half_width, stream, dtype) -> torch.Tensor:
-    """States uniform in ``[-half_width, half_width]`` per component (zero width gives 0).
-
-    ``learner_ids`` and ``counter`` broadcast; the draw for one (learner, counter) pair never depends
-    on the others.
-    """
-    half_width = torch.as_tensor(half_width, dtype=dtype, device=learner_ids.device)
-    comp = torch.arange(half_width.numel(), device=learner_ids.device)
-    u = rng.uniform(seed, learner_ids.unsqueeze(-1), counter.unsqueeze(-1) * 64 + comp, stream, dtype)
-    return (2.0 * u - 1.0) * half_width
-
-
-def out_of_bounds(x: torch.Tensor, limits: torch.Tensor) -> torch.Tensor:
-    """A trial has failed: any ``|x_i| > limit_i``, or a non-finite state (a numerical fault)."""
-    return ((x.abs() > limits.to(x.dtype)) | ~x.isfinite()).any(-1)
+from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
+from slvsc_torch.rng import STREAM_EXPLORE, STREAM_INIT, random_states
 
 
 class Trainer:

@@ -16,6 +16,11 @@ import torch
 from slvsc_torch.plants.integrators import get_integrator
 
 
+def out_of_bounds(x: torch.Tensor, limits: torch.Tensor) -> torch.Tensor:
+    """A trial has failed: any ``|x_i| > limit_i``, or a non-finite state (a numerical fault)."""
+    return ((x.abs() > limits.to(x.dtype)) | ~x.isfinite()).any(-1)
+
+
 class EulerLagrangePlant:
     """Base class for sampled Euler-Lagrange plants, paper Eq. (1), (2) and (7c).
 
