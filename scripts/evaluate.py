@@ -10,18 +10,14 @@ another plant or model shape than the config asks for is refused with one line.
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _cli import explicit_override_keys, fail  # noqa: E402
-
-from slvsc_torch.config import ConfigError, validate  # noqa: E402
-from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
-from slvsc_torch.runner import check_compatible, evaluate_checkpoint, merge_overrides  # noqa: E402
+from slvsc_torch.cli import explicit_override_keys, fail
+from slvsc_torch.config import ConfigError, validate
+from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
+from slvsc_torch.runner import check_compatible, evaluate_checkpoint, merge_overrides
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")

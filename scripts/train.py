@@ -19,12 +19,10 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _cli import check_parallel_threads, explicit_override_keys, fail  # noqa: E402
-
-from slvsc_torch.config import ConfigError, validate  # noqa: E402
-from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint  # noqa: E402
-from slvsc_torch.runner import RESUMABLE, Interrupted, check_compatible, merge_overrides, train  # noqa: E402
+from slvsc_torch.cli import check_parallel_threads, explicit_override_keys, fail
+from slvsc_torch.config import ConfigError, validate
+from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
+from slvsc_torch.runner import RESUMABLE, Interrupted, check_compatible, merge_overrides, train
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")

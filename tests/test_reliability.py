@@ -10,14 +10,12 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
+from slvsc_torch.cli import parallel_threads_error
 from slvsc_torch.io.checkpoint import load_checkpoint
 from slvsc_torch.runner import train
 from tests.conftest import small_config
 from tests.test_adhdp import trainer
 from tests.test_runs import QUICK, ROOT, run_script
-
-sys.path.insert(0, str(ROOT / "scripts"))
-from _cli import parallel_threads_error  # noqa: E402
 
 LONG = [
     "learners=8",

@@ -1,4 +1,4 @@
-"""Shared helpers of the Hydra entry points: one-line errors and the user's explicit overrides."""
+"""Shared helpers of the entry points in scripts/: one-line errors and the user's explicit overrides."""
 
 from __future__ import annotations
 
