@@ -4,9 +4,12 @@
     python scripts/train.py learners=256 gamma=0.9 critic=mlp
     python scripts/train.py -m seed=0,1,2 critic=linear,mlp   # Hydra multirun
     python scripts/train.py resume=outputs/.../checkpoints/last.pt
+    python scripts/train.py -m hydra/sweeper=optuna_gamma      # Optuna search (``sweep`` extra)
 
 The run directory (Hydra's output dir) gets .hydra/, tensorboard/, checkpoints/last.pt, metrics.json
-and states.png; metrics are also printed as JSON on stdout.
+and states.png; metrics are also printed as JSON on stdout, and one line for a person on stderr
+(``success 0.972 [0.961, 0.980] of 1000 learners, 10.3 s, outputs/DATE/TIME``). The function returns
+the success rate, the objective of Hydra's optimizing sweepers.
 """
 
 from __future__ import annotations
@@ -19,14 +22,14 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from slvsc_torch.cli import check_parallel_threads, explicit_override_keys, fail
+from slvsc_torch.cli import check_parallel_threads, explicit_override_keys, fail, run_summary
 from slvsc_torch.config import ConfigError, validate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
 from slvsc_torch.runner import RESUMABLE, Interrupted, check_compatible, merge_overrides, train
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
-def main(cfg: DictConfig) -> None:
+def main(cfg: DictConfig) -> float:
     out_dir = HydraConfig.get().runtime.output_dir
     try:
         composed = OmegaConf.to_container(cfg, resolve=True)
@@ -49,7 +52,9 @@ def main(cfg: DictConfig) -> None:
             file=sys.stderr,
         )
         sys.exit(128 + exc.signum)
-    print(json.dumps(metrics))
+    print(json.dumps(metrics), flush=True)
+    print(run_summary(metrics, out_dir), file=sys.stderr, flush=True)
+    return float(metrics["success_rate"])
 
 
 if __name__ == "__main__":

@@ -45,3 +45,21 @@ def parallel_threads_error(multirun: bool, launcher: dict, threads: int, cores: 
             f"jobs x threads must be <= the {cores} cores of this machine"
         )
     return None
+
+
+def shown_path(path: str | os.PathLike) -> str:
+    """``path`` relative to the working directory when below it (``outputs/DATE/TIME``), else as is."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:  # another drive on Windows
+        return str(path)
+    return str(path) if rel == ".." or rel.startswith(".." + os.sep) else rel
+
+
+def run_summary(metrics: dict, out_dir: str | os.PathLike) -> str:
+    """The line a person reads at the end of a run: success rate, its 95% interval, learners, time, folder."""
+    lo, hi = metrics["success_ci95"]
+    return (
+        f"success {metrics['success_rate']:.3f} [{lo:.3f}, {hi:.3f}] of {metrics['n_learners']} learners, "
+        f"{metrics['wall_s']:.1f} s, {shown_path(out_dir)}"
+    )
