@@ -103,6 +103,55 @@ def test_bad_arguments_fail_with_clear_errors():
         env.step(2)
 
 
-def test_importing_the_envs_package_does_not_import_gymnasium():
-    code = "import sys, slvsc_torch.envs; sys.exit('gymnasium' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+def fresh_interpreter(code: str) -> None:
+    """Run ``code`` in a new Python, where nothing imported the env module before."""
+    proc = subprocess.run(
+        [sys.executable, "-W", "error", "-c", code], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+
+
+def test_importing_the_envs_package_registers_the_id_for_gymnasium_make():
+    fresh_interpreter(
+        """
+import sys, warnings
+import gymnasium, slvsc_torch.envs
+from gymnasium.utils.env_checker import check_env
+assert "slvsc_torch.envs.gym_cartpole" not in sys.modules  # registration names the entry point only
+env = gymnasium.make("slvsc_torch/CartPole-v0")
+assert env.spec.max_episode_steps == 500 and type(env.unwrapped).__name__ == "CartPoleEnv"
+check_env(env.unwrapped, skip_render_check=True)
+with warnings.catch_warnings():
+    warnings.filterwarnings("ignore", message=".*is different from the unwrapped version")
+    check_env(env, skip_render_check=True)
+assert slvsc_torch.envs.register()  # idempotent
+"""
+    )
+
+
+def test_stable_baselines3_env_checker_passes_on_the_registered_id():
+    pytest.importorskip("stable_baselines3")
+    fresh_interpreter(
+        """
+import gymnasium, slvsc_torch.envs
+from stable_baselines3.common.env_checker import check_env
+check_env(gymnasium.make("slvsc_torch/CartPole-v0"))
+"""
+    )
+
+
+def test_the_envs_package_imports_without_gymnasium_and_registers_nothing():
+    fresh_interpreter(
+        """
+import sys
+sys.modules["gymnasium"] = None  # as if not installed: importing it raises ImportError
+import slvsc_torch.envs as envs
+assert envs.ENV_ID == "slvsc_torch/CartPole-v0" and envs.register() is False
+try:
+    envs.CartPoleEnv
+except ImportError as exc:
+    assert "pip install gymnasium" in str(exc)
+else:
+    raise AssertionError("CartPoleEnv without gymnasium")
+"""
+    )

@@ -19,7 +19,7 @@ import numpy as np
 import torch
 from gymnasium import spaces
 
-from slvsc_torch.envs import ENV_ID
+from slvsc_torch.envs import ENV_ID, register  # registered on import of slvsc_torch.envs
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
 
 PROTOCOL_HALF_WIDTH = (0.1, 0.0, 0.0, 0.0)  # theta0 ~ U[-0.1, 0.1] rad, the other states 0
@@ -128,18 +128,5 @@ class CartPoleEnv(gymnasium.Env):
     def render(self):
         return None
 
-
-def register() -> None:
-    """Register ``ENV_ID`` (idempotent): 500-step episodes like ``CartPole-v1``."""
-    if ENV_ID not in gymnasium.registry:
-        gymnasium.register(
-            id=ENV_ID,
-            entry_point="slvsc_torch.envs.gym_cartpole:CartPoleEnv",
-            max_episode_steps=500,
-            reward_threshold=475.0,
-        )
-
-
-register()
 
 __all__ = ["ENV_ID", "PROTOCOL_HALF_WIDTH", "CartPoleEnv", "register"]
