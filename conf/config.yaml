@@ -21,7 +21,7 @@ learning: true
 lr_critic: 0.03
 lr_actor: 0.03
 resume: null
-engine: fused       # or fused_compiled, or autograd (every option; the same numbers to round-off)
+compile: auto       # torch.compile the steps: auto (long runs) | always | never
 
 surface:
   c0: 10.0          # the paper's k

@@ -23,9 +23,9 @@ from slvsc_torch.plants.cartpole import EQUATIONS
 DEVICES = ("cpu", "cuda")
 LINEAR_CRITICS = ("linear", "linear_xu", "quadratic")  # linear in one weight tensor: RLS-TD applies
 DTYPES = ("float32", "float64")
-# how the learning step is computed: autograd (Trainer + ADHDP), or the same numbers with closed-form
-# gradients (slvsc_torch.learning.fused.FusedTrainer), eager or torch.compile'd
-ENGINES = ("autograd", "fused", "fused_compiled")
+# whether the learning and evaluation steps run through torch.compile: "auto" compiles when the run is
+# long enough to repay the compile (slvsc_torch.runner.COMPILE_MIN_LEARNER_STEPS), "always", "never"
+COMPILE = ("auto", "always", "never")
 
 
 class ConfigError(ValueError):
@@ -117,7 +117,7 @@ class ActorConfig:
     update_on_failure: bool = False  # also update the action model on the step that fails (the paper's)
 
     def check(self) -> None:
-        _one_of("actor.name", self.name, ACTORS)
+        _one_of("actor.name", self.name, [*ACTORS, "greedy"])
         _one_of("actor.output", self.output, OUTPUTS)
         _one_of("actor.gradient", self.gradient, GRADIENTS)
         _model_checks("actor", self)
@@ -204,9 +204,9 @@ class Config:
     lr_critic: float = 0.03  # l_c of Eq. (16)
     lr_actor: float = 0.03  # l_a of Eq. (18)
     resume: str | None = None  # checkpoint to continue from
-    # "fused" (closed-form gradients: autograd's numbers to round-off, faster), "fused_compiled" or
-    # "autograd" (Trainer + ADHDP; covers every option, e.g. critic.rule=rls, replay, quadratic critics)
-    engine: str = "fused"
+    # torch.compile the learning and evaluation steps: "auto" (when the run is long enough to repay it),
+    # "always" or "never" (eager; the same numbers to round-off)
+    compile: str = "auto"
     plant: PlantConfig = field(default_factory=PlantConfig)
     surface: SurfaceConfig = field(default_factory=SurfaceConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
@@ -228,7 +228,7 @@ class Config:
         _positive("learn_s", self.learn_s)
         _positive("lr_critic", self.lr_critic)
         _positive("lr_actor", self.lr_actor)
-        _one_of("engine", self.engine, ENGINES)
+        _one_of("compile", self.compile, COMPILE)
         self.plant.check()
         n_coords = PLANTS[self.plant.name].n_coords
         self.surface.check(n_coords)

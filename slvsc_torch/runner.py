@@ -22,11 +22,12 @@ from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.io.plots import save_states_png, states_figure
 from slvsc_torch.io.tensorboard import TensorBoardLogger
-from slvsc_torch.learning.fused import FusedTrainer, FusedUnsupported
-from slvsc_torch.learning.trainer import Trainer
 
 # Fields that may differ between a checkpoint and the run that continues or evaluates it.
-RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "engine")
+RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "compile")
+# ``compile="auto"`` compiles the learning step when learners x steps reach this: below it, the eager
+# step finishes before a warm-cache compile (about 3 s) would have paid for itself (docs/results.md).
+COMPILE_MIN_LEARNER_STEPS = 1_000_000
 SHAPE_FIELDS = ("plant.name", "critic.name", "critic.centers", "critic.hidden", "actor.name")
 SHAPE_FIELDS += ("actor.centers", "actor.hidden", "learners")
 
@@ -102,18 +103,11 @@ def _progress(cfg: Config, total: int, initial: int):
     )
 
 
-def with_engine(cfg: Config, trainer: Trainer) -> Trainer | FusedTrainer:
-    """``trainer`` itself (``engine=autograd``) or a ``FusedTrainer`` driving it; one ConfigError if the
-    fused step does not cover this config (no silent fall-back)."""
-    if cfg.engine == "autograd":
-        return trainer
-    try:
-        return FusedTrainer(trainer, compile=cfg.engine == "fused_compiled")
-    except FusedUnsupported as exc:
-        reason = str(exc).splitlines()[0].removesuffix("; use the autograd Trainer")
-        raise ConfigError(
-            f"engine={cfg.engine!r} is not allowed with this config: {reason}; engine='autograd' covers it"
-        ) from None
+def use_compile(cfg: Config, learner_steps: int) -> bool:
+    """Whether ``cfg.compile`` asks for the compiled step for a run of ``learner_steps``."""
+    if cfg.compile == "auto":
+        return learner_steps >= COMPILE_MIN_LEARNER_STEPS
+    return cfg.compile == "always"
 
 
 def train(cfg: Config, out_dir: str | Path) -> dict:
@@ -121,6 +115,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
 
     Returns the metrics. Raises ``Interrupted`` after writing a checkpoint on SIGINT/SIGTERM.
     """
+    t_start = time.perf_counter()
     out_dir = Path(out_dir)
     ckpt_path = out_dir / "checkpoints" / "last.pt"
     torch.set_num_threads(cfg.threads)
@@ -128,10 +123,8 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
     plant = build_plant(cfg)
     controller = build_controller(cfg)
-    # the learning loop steps ``learner``; ``trainer`` (the same state after ``sync()``) is read at the end
-    trainer = build_trainer(cfg, plant, controller)
-    learner = with_engine(cfg, trainer)
     n_steps = int(round(cfg.learn_s / plant.tau))
+    learner = build_trainer(cfg, plant, controller, compile=use_compile(cfg, cfg.learners * n_steps))
     ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
     dtype = dtype_of(cfg)
     trajectory = torch.zeros(n_steps + 1, learner.x.shape[-1], dtype=dtype, device=cfg.device)
@@ -139,7 +132,10 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if cfg.resume:
         data = load_checkpoint(cfg.resume, map_location=cfg.device)
         check_compatible(data["config"], to_dict(cfg), cfg.resume)
-        learner.load_state_dict(data["trainer"])
+        try:
+            learner.load_state_dict(data["trainer"])
+        except (RuntimeError, KeyError) as exc:
+            raise CheckpointError(f"checkpoint={cfg.resume!r} does not match the config: {exc}") from None
         saved = data["trajectory"].to(cfg.device, dtype)
         k = min(saved.shape[0], trajectory.shape[0])
         trajectory[:k] = saved[:k]
@@ -155,7 +151,8 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             ckpt_path,
             {
                 "config": to_dict(cfg),
-                "trainer": learner.state_dict(),  # the Trainer's, whichever engine
+                "trainer": learner.state_dict(),
+                "controller": learner.write_back().state_dict(),
                 "step": learner.step_count,
                 "trajectory": trajectory[: learner.step_count + 1].cpu(),
                 "learn_wall_s": learn_wall_s,
@@ -164,6 +161,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         )
 
     flag: dict = {}
+    learner.warm_up(cfg.learning)  # compile before the clock starts (compile_s is reported apart)
     t0 = time.perf_counter()
     with _stop_on_signals(flag), _progress(cfg, n_steps, learner.step_count) as bar:
         while learner.step_count < n_steps:
@@ -182,24 +180,27 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             bar.update(1)
     learn_wall = wall_before + time.perf_counter() - t0
     checkpoint(learn_wall)
-    if isinstance(learner, FusedTrainer):
-        trainer = learner.sync()  # weights (in ``controller``), x, counters, diverged: the learned state
+    learner.write_back()  # the learned weights into ``controller``
 
     t1 = time.perf_counter()
     result = run_evaluation(cfg, plant, controller)
     eval_wall = time.perf_counter() - t1
     figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
 
-    learn_steps = trainer.step_count
+    learn_steps = learner.step_count
+    run_steps = learn_steps - int(data["step"]) if cfg.resume else learn_steps
+    loop_wall = learn_wall - wall_before
     metrics = {
         **result.summary(),
-        "failures_mean": float(trainer.failures.double().mean()),
+        "failures_mean": float(learner.failures.double().mean()),
         "learn_steps": learn_steps,
-        "wall_s": learn_wall + eval_wall,
+        "wall_s": time.perf_counter() - t_start,
+        "compile_s": learner.compile_s,
         "learn_wall_s": learn_wall,
         "eval_wall_s": eval_wall,
-        "learner_steps_per_s": cfg.learners * learn_steps / learn_wall if learn_wall > 0 else 0.0,
-        "diverged": int(trainer.adhdp.diverged.sum()),
+        "learner_steps_per_s": cfg.learners * run_steps / loop_wall if loop_wall > 0 else 0.0,
+        "compiled": learner.compiled,
+        "diverged": int(learner.diverged.sum()),
         "seed": cfg.seed,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -259,7 +260,7 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
     plant = build_plant(cfg)
     controller = build_controller(cfg, init=False)
     try:
-        controller.load_state_dict(data["trainer"]["controller"])
+        controller.load_state_dict(data["controller"])
     except (RuntimeError, KeyError) as exc:
         raise CheckpointError(
             f"checkpoint={path!r} does not match the config: {str(exc).splitlines()[0]}"

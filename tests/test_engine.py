@@ -1,87 +1,109 @@
-"""``engine=fused`` (and ``fused_compiled``) runs give ``engine=autograd``'s run to round-off."""
+"""The one learning engine (``learning/adhdp.py``, autograd through ``torch.func``) computes what the
+project's earlier autograd engine computed, for every model pair and option, and its compiled step
+computes what its eager step computes.
+
+The reference numbers (``tests/data/engine_reference_6aaab76.pt``) were made by the autograd
+``Trainer`` + ``ADHDP`` of commit 6aaab76 (``tests/data/gen_engine_reference.py``), in float64, before
+that engine and the hand-derived ``fused`` engine were deleted.
+"""
 
 from __future__ import annotations
 
+import math
+from pathlib import Path
+
 import pytest
 import torch
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from slvsc_torch.config import ConfigError
-from slvsc_torch.io.checkpoint import load_checkpoint
-from slvsc_torch.runner import train
-from tests.conftest import small_config
+from slvsc_torch.build import build_model
+from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
+from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
+from slvsc_torch.learning.trainer import Trainer
+from slvsc_torch.plants import CartPole
 
-# Whole runs of many steps: a little looser than tests/test_fused.py's per-step tolerances.
-TOL = {"float32": {"rtol": 1e-5, "atol": 1e-6}, "float64": {"rtol": 1e-9, "atol": 1e-11}}
-SAME = ("success_rate", "failures_mean", "learn_steps", "diverged")
-
-
-def run(tmp_path, name, **overrides):
-    out = tmp_path / name
-    metrics = train(small_config(**overrides), out)
-    return metrics, load_checkpoint(out / "checkpoints" / "last.pt"), out
-
-
-def assert_same_run(a, b, dtype):
-    (ma, ca, out_a), (mb, cb, out_b) = a, b
-    assert {k: ma[k] for k in SAME} == {k: mb[k] for k in SAME}
-    theta = torch.tensor([ma["final_abs_theta_max"], mb["final_abs_theta_max"]], dtype=torch.float64)
-    assert torch.allclose(theta[0], theta[1], **TOL[dtype])
-    ta, tb = ca["trainer"], cb["trainer"]
-    assert ta["step_count"] == tb["step_count"] and torch.equal(ta["failures"], tb["failures"])
-    assert torch.equal(ta["adhdp"]["diverged"], tb["adhdp"]["diverged"])
-    assert torch.allclose(ta["x"], tb["x"], **TOL[dtype])
-    for name, w in ta["controller"].items():
-        other = tb["controller"][name]
-        assert w.dtype == other.dtype and torch.allclose(w, other, **TOL[dtype]), name
-    assert torch.allclose(ca["trajectory"], cb["trajectory"], **TOL[dtype])  # learner 0 (states.png)
-    return out_a, out_b
+REF = Path(__file__).parent / "data" / "engine_reference_6aaab76.pt"
+CASES = {
+    "linear-surface": dict(critic="linear", actor="surface"),
+    "linear-linear": dict(critic="linear", actor="linear"),
+    "raw-raw": dict(critic="raw", actor="raw"),
+    "mlp-mlp": dict(critic="mlp", actor="mlp"),
+    "mlp-surface": dict(critic="mlp", actor="surface"),
+    "linear-mlp": dict(critic="linear", actor="mlp"),
+    "linear_xu-surface": dict(critic="linear_xu", actor="surface"),
+    "quadratic-surface": dict(critic="quadratic", actor="surface"),
+    "linear-greedy": dict(critic="linear", actor="greedy"),
+    "residual-cycles": dict(critic="linear", actor="surface", bellman="residual", critic_cycles=2, actor_cycles=3),
+    "replay": dict(critic="linear", actor="surface", replay=20, replay_batch=6),
+    "rls": dict(critic="linear", actor="surface", critic_rule="rls", rls_p0=2.0, rls_forget=0.99),
+    "actor-loss-J-explore": dict(critic="mlp", actor="mlp", actor_loss="J", explore=0.2),
+    "hold-on-failure-no-cost": dict(critic="linear", actor="linear", actor_on_failure=False, failure_cost=None),
+    "tanh-output": dict(critic="linear", actor="surface", output="tanh"),
+    "identity-gradient": dict(critic="linear", actor="linear", gradient="identity", lr_actor=0.3),
+}  # fmt: skip
+N, STEPS, SEED = 6, 60, 3
+HALF = [0.15, 0.5, 0.3, 0.5]
+LIMITS = [math.radians(12), 2.4, math.inf, math.inf]
 
 
-def scalars(out, tag):
-    ea = EventAccumulator(str(out / "tensorboard"), size_guidance={"scalars": 0})
-    ea.Reload()
-    return [(e.step, e.value) for e in ea.Scalars(tag)]
-
-
-@pytest.mark.parametrize("dtype", ["float32", "float64"])
-def test_a_fused_run_ends_where_the_autograd_run_ends(tmp_path, dtype):
-    kw = {"learners": 8, "learn_s": 2.0, "dtype": dtype}
-    a = run(tmp_path, "autograd", engine="autograd", **kw)
-    b = run(tmp_path, "fused", engine="fused", **kw)
-    assert a[0]["failures_mean"] > 0  # restarts were exercised
-    out_a, out_b = assert_same_run(a, b, dtype)
-    for tag in ("losses/e_c_mean", "charts/failures_mean", "state/theta_learner0"):  # record=True steps
-        sa, sb = scalars(out_a, tag), scalars(out_b, tag)
-        assert [s for s, _ in sa] == [s for s, _ in sb] and len(sa) == 20
-        assert [v for _, v in sb] == pytest.approx([v for _, v in sa], rel=1e-4, abs=1e-5), tag
-
-
-@pytest.mark.parametrize(("first", "then"), [("fused", "autograd"), ("autograd", "fused")])
-def test_a_checkpoint_of_one_engine_resumes_with_the_other(tmp_path, first, then):
-    full = run(tmp_path, "full", engine=then, learn_s=0.8)
-    run(tmp_path, "half", engine=first, learn_s=0.4)
-    half = str(tmp_path / "half" / "checkpoints" / "last.pt")
-    resumed = run(tmp_path, "resumed", engine=then, learn_s=0.8, resume=half)
-    assert resumed[0]["learn_steps"] == 40
-    assert_same_run(full, resumed, "float32")
-
-
-@pytest.mark.parametrize("engine", ["fused", "fused_compiled"])
-def test_a_configuration_the_fused_step_does_not_cover_is_one_line_naming_the_way_out(tmp_path, engine):
-    with pytest.raises(ConfigError) as info:
-        train(small_config(engine=engine, **{"critic.rule": "rls"}), tmp_path / "run")
-    message = str(info.value)
-    assert "\n" not in message and message.startswith(f"engine={engine!r} is not allowed")
-    assert "critic_rule='rls'" in message and "engine='autograd' covers it" in message
-    assert not (tmp_path / "run").exists()  # refused before any work
-
-
-@pytest.mark.slow
-def test_a_compiled_fused_run_ends_where_the_autograd_run_ends(tmp_path):
-    kw = {"learners": 16, "learn_s": 1.0}
-    assert_same_run(
-        run(tmp_path, "autograd", engine="autograd", **kw),
-        run(tmp_path, "compiled", engine="fused_compiled", **kw),
-        "float32",
+def make_trainer(case: str, dtype=torch.float64, compile=False) -> Trainer:
+    kw = dict(CASES[case])
+    critic, actor = kw.pop("critic"), kw.pop("actor")
+    output, gradient = kw.pop("output", "bang_bang"), kw.pop("gradient", "tanh")
+    kw.setdefault("failure_cost", 10.0)
+    sizes = {"dim": 2, "state_dim": 4, "n_inputs": 1, "centers": 5, "span": 2.5, "hidden": 4}
+    c = build_model(CRITICS[critic], N, **sizes)
+    a = None if actor == "greedy" else build_model(ACTORS[actor], N, **sizes)
+    c.init_parameters(SEED, torch.arange(N), 100, 0.1)
+    if a is not None:
+        a.init_parameters(SEED, torch.arange(N), 200, 0.1)
+    ctrl = SelfLearningController(c, a, OutputMap(10.0, output, gradient), 10.0, [2.0, 12.0]).to(dtype)
+    rule = ADHDP(
+        ctrl, CartPole(), ADHDPSettings(**kw), seed=SEED, init_half_width=HALF, limits=LIMITS, dtype=dtype
     )
+    return Trainer(rule, compile=compile)
+
+
+def run(trainer: Trainer) -> dict:
+    rec = {k: [] for k in ("J", "e_c", "e_a", "failed", "U")}
+    for _ in range(STEPS):
+        r = trainer.learn_step(record=True)
+        for k in rec:
+            rec[k].append(r[k])
+    return {k: torch.stack(v) for k, v in rec.items()}
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return torch.load(REF, weights_only=True)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_engine_gives_the_earlier_autograd_engines_numbers(case, reference):
+    ref = reference[case]
+    t = make_trainer(case)
+    rec = run(t)
+    assert torch.equal(rec["failed"], ref["failed"]) and torch.equal(t.failures, ref["failures"])
+    assert torch.equal(t.diverged, ref["diverged"])
+    assert t.failures.sum() > 0  # the case exercises restarts and the failure target
+    # The earlier RLS rule recorded J after its update in float64 (``w = W.double()`` aliased W, which
+    # it then changed in place) and before it in float32; this engine records J before the update.
+    for key in ("e_c", "e_a", "U") if case == "rls" else ("J", "e_c", "e_a", "U"):
+        torch.testing.assert_close(rec[key], ref[key], rtol=1e-9, atol=1e-11, msg=key)
+    torch.testing.assert_close(t.x, ref["x"], rtol=1e-9, atol=1e-11)
+    weights = {k: v for k, v in t.write_back().state_dict().items() if k != "delta"}
+    assert weights.keys() == ref["weights"].keys()
+    for name, w in weights.items():  # the action models now carry an actuator axis: (N, m, ...)
+        torch.testing.assert_close(w, ref["weights"][name].view(w.shape), rtol=1e-9, atol=1e-11, msg=name)
+
+
+@pytest.mark.parametrize("case", ["linear-surface", "mlp-mlp"])
+def test_the_compiled_step_computes_what_the_eager_step_computes(case):
+    eager, compiled = make_trainer(case), make_trainer(case, compile=True)
+    a, b = run(eager), run(compiled)
+    assert compiled.compile_s > 0
+    assert torch.equal(a["failed"], b["failed"])
+    for key in ("J", "e_c", "e_a"):
+        torch.testing.assert_close(b[key], a[key], rtol=1e-9, atol=1e-11, msg=key)
+    for kind, params in eager.state["params"].items():
+        for name, w in params.items():
+            torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-11)

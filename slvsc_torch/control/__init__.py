@@ -1,8 +1,8 @@
 """The controller of Sections 3-4: sliding surface, utility, critic, action model, output map."""
 
-from slvsc_torch.control.actor import ACTORS, build_actor
+from slvsc_torch.control.actor import ACTORS
 from slvsc_torch.control.controller import FrozenController, SelfLearningController
-from slvsc_torch.control.critic import CRITICS, build_critic
+from slvsc_torch.control.critic import CRITICS
 from slvsc_torch.control.omega import OutputMap
 from slvsc_torch.control.surface import discounted_cost, sliding_surface, utility
 
@@ -12,8 +12,6 @@ __all__ = [
     "FrozenController",
     "OutputMap",
     "SelfLearningController",
-    "build_actor",
-    "build_critic",
     "discounted_cost",
     "sliding_surface",
     "utility",

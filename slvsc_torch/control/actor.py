@@ -1,6 +1,8 @@
 """Action models ``u(x; Wa)`` of Section 4.2, batched over learners.
 
-They output a pre-activation ``v``; the output map (``omega.py``) turns it into a force in Omega.
+They output a pre-activation ``v`` of shape ``(..., m)``, one per actuator; the output map
+(``omega.py``) turns it into forces in Omega. Constructor arguments are the model's whole description
+(a checkpoint stores them beside the weights); ``n_learners`` comes first.
 """
 
 from __future__ import annotations
@@ -9,53 +11,61 @@ import torch
 from torch import nn
 
 from slvsc_torch.control.batched import BatchedMLP, LearnerModule, per_learner
+
+
+def linear_out(phi: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
+    """``v_i = W_i . phi`` per actuator: ``phi (N, *batch, K)``, ``W (N, m, K)`` -> ``(N, *batch, m)``."""
+    return (phi.unsqueeze(-2) * per_learner(W, phi.unsqueeze(-2))).sum(-1)
+
+
 from slvsc_torch.control.features import RBFGrid
 
 
 class LinearActor(LearnerModule):
-    """Linear in its weights: ``v = Wa . psi(z)`` with the critic's kind of RBF features of ``z``."""
+    """Linear in its weights: ``v_i = Wa_i . psi(z)`` with the critic's kind of RBF features of ``z``."""
 
     obs = "s"
 
-    def __init__(self, n_learners: int, dim: int, centers: int = 7, span: float = 3.0) -> None:
-        super().__init__(n_learners, dim=dim, centers=centers, span=span)
+    def __init__(
+        self, n_learners: int, dim: int, n_inputs: int = 1, centers: int = 7, span: float = 3.0
+    ) -> None:
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, centers=centers, span=span)
         self.features = RBFGrid(dim, centers, span)
-        self.W = nn.Parameter(torch.zeros(n_learners, self.features.n_features))
+        self.W = nn.Parameter(torch.zeros(n_learners, n_inputs, self.features.n_features))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        psi = self.features(obs)
-        return (psi * per_learner(self.W, psi)).sum(-1)
+        return linear_out(self.features(obs), self.W)
 
 
 class RawLinearActor(LearnerModule):
-    """The paper's literal reading: ``v = Wa . [x, 1]``."""
+    """The paper's literal reading: ``v_i = Wa_i . [x, 1]``."""
 
     obs = "x"
 
-    def __init__(self, n_learners: int, state_dim: int) -> None:
-        super().__init__(n_learners, state_dim=state_dim)
-        self.W = nn.Parameter(torch.zeros(n_learners, state_dim + 1))
+    def __init__(self, n_learners: int, state_dim: int, n_inputs: int = 1) -> None:
+        super().__init__(n_learners, state_dim=state_dim, n_inputs=n_inputs)
+        self.W = nn.Parameter(torch.zeros(n_learners, n_inputs, state_dim + 1))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        phi = torch.cat((obs, torch.ones_like(obs[..., :1])), dim=-1)
-        return (phi * per_learner(self.W, phi)).sum(-1)
+        return linear_out(torch.cat((obs, torch.ones_like(obs[..., :1])), dim=-1), self.W)
 
 
 class SurfaceActor(LearnerModule):
-    """Linear in the sliding variables: ``v = Wa . s/delta``, so ``u = F sign(Wa . s/delta)``.
+    """Linear in the sliding variables: ``v_i = Wa_i . s/delta``, so ``u_i = F_i sign(Wa_i . s/delta)``.
 
     This is classical sliding-mode switching on a learned combination of the per-coordinate surfaces
-    of Eq. (3); with no bias term the law is odd, like the plant (``x -> -x`` maps ``u -> -u``).
+    of Eq. (3), one switching law per actuator; with no bias term the law is odd, like the plant
+    (``x -> -x`` maps ``u -> -u``).
     """
 
     obs = "s"
 
-    def __init__(self, n_learners: int, dim: int) -> None:
-        super().__init__(n_learners, dim=dim)
-        self.W = nn.Parameter(torch.zeros(n_learners, dim))
+    def __init__(self, n_learners: int, dim: int, n_inputs: int = 1) -> None:
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs)
+        self.W = nn.Parameter(torch.zeros(n_learners, n_inputs, dim))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return (obs * per_learner(self.W, obs)).sum(-1)
+        return linear_out(obs, self.W)
 
 
 class MLPActor(LearnerModule):
@@ -63,9 +73,9 @@ class MLPActor(LearnerModule):
 
     obs = "s"
 
-    def __init__(self, n_learners: int, dim: int, hidden: int = 6) -> None:
-        super().__init__(n_learners, dim=dim, hidden=hidden)
-        self.net = BatchedMLP(n_learners, dim, hidden)
+    def __init__(self, n_learners: int, dim: int, n_inputs: int = 1, hidden: int = 6) -> None:
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, hidden=hidden)
+        self.net = BatchedMLP(n_learners, dim, hidden, out_dim=n_inputs)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.net(obs)
@@ -76,20 +86,4 @@ ACTORS = {
     "surface": SurfaceActor,
     "raw": RawLinearActor,
     "mlp": MLPActor,
-    "greedy": None,
 }
-
-
-def build_actor(name: str, n_learners: int, n_coords: int, **kwargs) -> LearnerModule | None:
-    """Action model by name; ``"greedy"`` has none (actions from ``argmin_u J``, Eq. 14)."""
-    if name == "linear":
-        return LinearActor(n_learners, n_coords, kwargs["centers"], kwargs["span"])
-    if name == "surface":
-        return SurfaceActor(n_learners, n_coords)
-    if name == "raw":
-        return RawLinearActor(n_learners, 2 * n_coords)
-    if name == "mlp":
-        return MLPActor(n_learners, n_coords, kwargs["hidden"])
-    if name == "greedy":
-        return None
-    raise ValueError(f"actor={name!r} is not known; allowed: {sorted(ACTORS)}")

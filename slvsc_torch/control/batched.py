@@ -51,16 +51,25 @@ class LearnerModule(nn.Module):
 
 
 class BatchedMLP(LearnerModule):
-    """One hidden tanh layer per learner: ``w2 . tanh(W1 z + b1) + b2`` (scalar output)."""
+    """One hidden tanh layer per learner: ``w2 . tanh(W1 z + b1) + b2``.
 
-    def __init__(self, n_learners: int, in_dim: int, hidden: int) -> None:
-        super().__init__(n_learners, in_dim=in_dim, hidden=hidden)
+    ``out_dim=None`` gives a scalar output ``(N, *batch)`` (a critic); an integer gives
+    ``(N, *batch, out_dim)`` (an action model with one output per actuator).
+    """
+
+    def __init__(self, n_learners: int, in_dim: int, hidden: int, out_dim: int | None = None) -> None:
+        super().__init__(n_learners, in_dim=in_dim, hidden=hidden, out_dim=out_dim)
+        self.out_dim = out_dim
+        out = () if out_dim is None else (out_dim,)
         self.W1 = nn.Parameter(torch.zeros(n_learners, hidden, in_dim))
         self.b1 = nn.Parameter(torch.zeros(n_learners, hidden))
-        self.w2 = nn.Parameter(torch.zeros(n_learners, hidden))
-        self.b2 = nn.Parameter(torch.zeros(n_learners))
+        self.w2 = nn.Parameter(torch.zeros(n_learners, *out, hidden))
+        self.b2 = nn.Parameter(torch.zeros(n_learners, *out))
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         pre = torch.einsum("n...i,nhi->n...h", z, self.W1) + per_learner(self.b1, z)
         h = torch.tanh(pre)
-        return (h * per_learner(self.w2, z)).sum(-1) + per_learner(self.b2, z[..., 0])
+        if self.out_dim is None:
+            return (h * per_learner(self.w2, z)).sum(-1) + per_learner(self.b2, z[..., 0])
+        h = h.unsqueeze(-2)
+        return (h * per_learner(self.w2, h)).sum(-1) + per_learner(self.b2, z)

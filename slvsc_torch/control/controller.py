@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 from torch import nn
+from torch.func import functional_call
 
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.omega import OutputMap
@@ -13,9 +14,14 @@ from slvsc_torch.control.surface import sliding_surface
 class SelfLearningController(nn.Module):
     """Critic ``J(x, u; Wc)`` and action model ``u(x; Wa)`` for ``N`` learners (Section 4.2).
 
-    States are ``(N, *batch, 2n)``; actions ``(N, *batch, 1)`` in newtons. With ``actor=None`` the
-    action is the greedy ``argmin_{u in Omega} J(x, u)`` of Eq. (14), scored exactly over the finite
-    Omega.
+    States are ``(N, *batch, 2n)``; actions ``(N, *batch, m)`` in the plant's units (newtons, newton
+    metres). With ``actor=None`` the action is the greedy ``argmin_{u in Omega} J(x, u)`` of Eq. (14),
+    scored exactly over the finite Omega.
+
+    ``params``, where a method takes it, is ``{"critic": {...}, "actor": {...}}`` of tensors that
+    replace the modules' own parameters (``torch.func.functional_call``): the learning step is then a
+    pure function of its weights, which ``torch.func.grad`` differentiates and ``torch.compile`` takes
+    whole.
     """
 
     def __init__(
@@ -38,8 +44,16 @@ class SelfLearningController(nn.Module):
         return self.critic.n_learners
 
     @property
-    def force_mag(self) -> float:
-        return self.output_map.force_mag
+    def n_inputs(self) -> int:
+        return self.output_map.n_inputs
+
+    def parameters_dict(self) -> dict[str, dict[str, torch.Tensor]]:
+        """The weights as plain tensors, ``{"critic": {...}, "actor": {...}}`` (no autograd leaves)."""
+        actor = {} if self.actor is None else dict(self.actor.named_parameters())
+        return {
+            "critic": {k: p.detach() for k, p in self.critic.named_parameters()},
+            "actor": {k: p.detach() for k, p in actor.items()},
+        }
 
     def observe(self, x: torch.Tensor, kind: str) -> torch.Tensor:
         """What a model sees: ``z = s / delta`` (Eq. 3 normalized by Eq. 5's band), the state scaled
@@ -52,31 +66,37 @@ class SelfLearningController(nn.Module):
             return torch.cat((self.c0 * x[..., :n] / delta, x[..., n:] / delta), dim=-1)
         return sliding_surface(x, self.c0) / delta
 
-    def J(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        """Critic value ``J(x, u; Wc)``, shape ``(N, *batch)``."""
-        return self.critic(self.observe(x, self.critic.obs), u / self.force_mag)
+    def J(self, x: torch.Tensor, u: torch.Tensor, params: dict | None = None) -> torch.Tensor:
+        """Critic value ``J(x, u; Wc)``, shape ``(N, *batch)``; ``u`` is ``(N, *batch, m)``."""
+        inputs = (self.observe(x, self.critic.obs), u / self.output_map.force(u))
+        if params is None:
+            return self.critic(*inputs)
+        return functional_call(self.critic, params["critic"], inputs)
 
-    def pre_action(self, x: torch.Tensor) -> torch.Tensor:
-        """The action model's output ``v`` before the map into Omega."""
-        return self.actor(self.observe(x, self.actor.obs))
+    def pre_action(self, x: torch.Tensor, params: dict | None = None) -> torch.Tensor:
+        """The action model's output ``v (N, *batch, m)`` before the map into Omega."""
+        obs = self.observe(x, self.actor.obs)
+        if params is None:
+            return self.actor(obs)
+        return functional_call(self.actor, params["actor"], (obs,))
 
-    def action(self, x: torch.Tensor) -> torch.Tensor:
+    def action(self, x: torch.Tensor, params: dict | None = None) -> torch.Tensor:
         """``u(x; Wa)`` in Omega with the straight-through gradient path to ``Wa`` (Eq. 18)."""
-        return self.output_map(self.pre_action(x)).unsqueeze(-1)
+        return self.output_map(self.pre_action(x, params))
 
-    @torch.no_grad()
-    def act(self, x: torch.Tensor) -> torch.Tensor:
-        """The force applied at ``x``: the action model's, or greedy Eq. (14) without one."""
-        if self.actor is None:
-            return self.greedy_action(x)
-        return self.output_map.hard(self.pre_action(x)).unsqueeze(-1)
+    def act(self, x: torch.Tensor, params: dict | None = None) -> torch.Tensor:
+        """The force applied at ``x`` (no gradient): the action model's, or greedy Eq. (14) without one."""
+        with torch.no_grad():
+            if self.actor is None:
+                return self.greedy_action(x, params)
+            return self.output_map.hard(self.pre_action(x, params))
 
-    @torch.no_grad()
-    def greedy_action(self, x: torch.Tensor) -> torch.Tensor:
+    def greedy_action(self, x: torch.Tensor, params: dict | None = None) -> torch.Tensor:
         """``argmin_{u in Omega} J(x, u)``, Eq. (14), by scoring every element of Omega."""
-        omega = self.output_map.elements(x)
-        scores = torch.stack([self.J(x, torch.full_like(x[..., :1], w)) for w in omega.tolist()], -1)
-        return omega[scores.argmin(-1)].unsqueeze(-1)
+        omega = self.output_map.elements(x)  # (K, m)
+        lead = x.shape[:-1]
+        scores = torch.stack([self.J(x, w.expand(*lead, -1), params) for w in omega.unbind(0)], -1)
+        return omega[scores.argmin(-1)]
 
     def select(self, learner: int) -> SelfLearningController:
         """A controller holding only learner ``learner``'s weights (``N = 1``)."""
@@ -89,7 +109,7 @@ class SelfLearningController(nn.Module):
 class FrozenController:
     """A learned controller with fixed weights (end of Section 4.2): a plain callable ``x -> a``.
 
-    Maps plant states ``(..., 2n)`` to forces ``(..., 1)``, with no learning and no autograd graph.
+    Maps plant states ``(..., 2n)`` to forces ``(..., m)``, with no learning and no autograd graph.
     """
 
     def __init__(self, controller: SelfLearningController) -> None:

@@ -1,7 +1,9 @@
 """Critic models ``J(x, u; Wc)`` of Section 4.2, batched over learners.
 
-Each critic sees either the normalized sliding variables ``z = s / delta`` (``obs = "s"``) or the raw
-state (``obs = "x"``), and the normalized action ``u / F``.
+Each critic sees either the normalized sliding variables ``z = s / delta`` (``obs = "s"``), the state
+scaled the same way (``obs = "xn"``) or the raw state (``obs = "x"``), and the normalized action
+``u / F`` of all ``m`` actuators, shape ``(..., m)``. Constructor arguments are the model's whole
+description (a checkpoint stores them beside the weights); ``n_learners`` comes first.
 """
 
 from __future__ import annotations
@@ -30,17 +32,19 @@ class LinearInWeights(LearnerModule):
 class LinearCritic(LinearInWeights):
     """Linear in its weights: ``J = Wc . [psi(z), psi(z) u/F]`` with ``psi`` Gaussian RBFs of ``z``.
 
-    The product term lets ``dJ/du = Wc_u . psi(z) / F`` change sign across states, so the critic can
+    The product terms let ``dJ/du_i = Wc_{u_i} . psi(z) / F_i`` change sign across states, so the critic can
     say which of the two forces is cheaper where; a critic linear in raw ``(x, u)`` cannot (see
     ``RawLinearCritic``).
     """
 
     obs = "s"
 
-    def __init__(self, n_learners: int, dim: int, centers: int = 7, span: float = 3.0) -> None:
-        super().__init__(n_learners, dim=dim, centers=centers, span=span)
+    def __init__(
+        self, n_learners: int, dim: int, n_inputs: int = 1, centers: int = 7, span: float = 3.0
+    ) -> None:
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, centers=centers, span=span)
         self.features = RBFGrid(dim, centers, span)
-        self.W = nn.Parameter(torch.zeros(n_learners, 2 * self.features.n_features))
+        self.W = nn.Parameter(torch.zeros(n_learners, (1 + n_inputs) * self.features.n_features))
 
     def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
@@ -59,16 +63,19 @@ class StateActionRBFCritic(LinearInWeights):
 
     obs = "xn"
 
-    def __init__(self, n_learners: int, dim: int, centers: int = 7, span: float = 3.0) -> None:
-        super().__init__(n_learners, dim=dim, centers=centers, span=span)
+    def __init__(
+        self, n_learners: int, dim: int, n_inputs: int = 1, centers: int = 7, span: float = 3.0
+    ) -> None:
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, centers=centers, span=span)
         self.features = RBFGrid(dim, centers, span)
-        self.W = nn.Parameter(torch.zeros(n_learners, 2 * self.features.n_features + 2 * dim))
+        n_psi = self.features.n_features
+        self.W = nn.Parameter(torch.zeros(n_learners, (1 + n_inputs) * n_psi + 2 * dim * n_inputs))
 
     def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The feature vector ``J`` is linear in; ``obs`` is ``x~``, and ``z = x~_1 + x~_2``."""
         n = obs.shape[-1] // 2
         psi = self.features(obs[..., :n] + obs[..., n:])
-        return torch.cat((action_product(psi, u), obs * u), dim=-1)
+        return torch.cat((action_product(psi, u), action_product(obs, u)[..., obs.shape[-1] :]), dim=-1)
 
 
 class RawLinearCritic(LearnerModule):
@@ -80,12 +87,12 @@ class RawLinearCritic(LearnerModule):
 
     obs = "x"
 
-    def __init__(self, n_learners: int, state_dim: int) -> None:
-        super().__init__(n_learners, state_dim=state_dim)
-        self.W = nn.Parameter(torch.zeros(n_learners, state_dim + 2))
+    def __init__(self, n_learners: int, state_dim: int, n_inputs: int = 1) -> None:
+        super().__init__(n_learners, state_dim=state_dim, n_inputs=n_inputs)
+        self.W = nn.Parameter(torch.zeros(n_learners, state_dim + n_inputs + 1))
 
     def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        phi = torch.cat((obs, u, torch.ones_like(u)), dim=-1)
+        phi = torch.cat((obs, u, torch.ones_like(u[..., :1])), dim=-1)
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
@@ -100,12 +107,12 @@ class QuadraticCritic(LinearInWeights):
 
     obs = "xn"
 
-    def __init__(self, n_learners: int, state_dim: int) -> None:
-        super().__init__(n_learners, state_dim=state_dim)
+    def __init__(self, n_learners: int, state_dim: int, n_inputs: int = 1) -> None:
+        super().__init__(n_learners, state_dim=state_dim, n_inputs=n_inputs)
         iu = torch.triu_indices(state_dim, state_dim)
         self.register_buffer("iu", iu, persistent=False)
         n_mono = 1 + state_dim + iu.shape[1]
-        self.W = nn.Parameter(torch.zeros(n_learners, 2 * n_mono))
+        self.W = nn.Parameter(torch.zeros(n_learners, (1 + n_inputs) * n_mono))
 
     def monomials(self, xn: torch.Tensor) -> torch.Tensor:
         quad = xn[..., self.iu[0]] * xn[..., self.iu[1]]
@@ -121,9 +128,9 @@ class MLPCritic(LearnerModule):
 
     obs = "s"
 
-    def __init__(self, n_learners: int, dim: int, hidden: int = 6) -> None:
-        super().__init__(n_learners, dim=dim, hidden=hidden)
-        self.net = BatchedMLP(n_learners, dim + 1, hidden)
+    def __init__(self, n_learners: int, dim: int, n_inputs: int = 1, hidden: int = 6) -> None:
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, hidden=hidden)
+        self.net = BatchedMLP(n_learners, dim + n_inputs, hidden)
 
     def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         return self.net(torch.cat((obs, u), dim=-1))
@@ -136,19 +143,3 @@ CRITICS = {
     "raw": RawLinearCritic,
     "mlp": MLPCritic,
 }
-
-
-def build_critic(name: str, n_learners: int, n_coords: int, **kwargs) -> LearnerModule:
-    """Critic by name: ``"linear"`` (RBF x action, default), ``"linear_xu"`` (plus state x action),
-    ``"quadratic"``, ``"raw"`` (paper-literal) or ``"mlp"``."""
-    if name == "linear":
-        return LinearCritic(n_learners, n_coords, kwargs["centers"], kwargs["span"])
-    if name == "linear_xu":
-        return StateActionRBFCritic(n_learners, n_coords, kwargs["centers"], kwargs["span"])
-    if name == "quadratic":
-        return QuadraticCritic(n_learners, 2 * n_coords)
-    if name == "raw":
-        return RawLinearCritic(n_learners, 2 * n_coords)
-    if name == "mlp":
-        return MLPCritic(n_learners, n_coords, kwargs["hidden"])
-    raise ValueError(f"critic={name!r} is not known; allowed: {sorted(CRITICS)}")

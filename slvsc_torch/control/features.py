@@ -46,5 +46,9 @@ class RBFGrid(nn.Module):
 
 
 def action_product(psi: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-    """``[psi, psi * u]``: features whose action term depends on the state; ``u`` shape ``(..., 1)``."""
-    return torch.cat((psi, psi * u), dim=-1)
+    """``[psi, psi u_1, ..., psi u_m]``: features whose action terms depend on the state.
+
+    ``psi (..., K)``, ``u (..., m)``; the result has ``(1 + m) K`` features, ordered ``[psi, psi u_1, ...]``.
+    """
+    prod = (u.unsqueeze(-2) * psi.unsqueeze(-1)).transpose(-1, -2).flatten(-2)
+    return torch.cat((psi, prod), dim=-1)

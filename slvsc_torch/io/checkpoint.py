@@ -9,7 +9,7 @@ from pathlib import Path
 import torch
 
 FORMAT = "slvsc_torch.checkpoint"
-VERSION = 1
+VERSION = 2  # 2: one learning engine (state of learning/adhdp.py), weights under "controller"
 
 
 class CheckpointError(ValueError):
@@ -52,9 +52,9 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     if data.get("version") != VERSION:
         raise CheckpointError(
             f"checkpoint={str(path)!r} has format version {data.get('version')!r}; "
-            f"this slvsc_torch reads version {VERSION}"
+            f"this slvsc_torch reads version {VERSION} (retrain, or read it with the release that wrote it)"
         )
-    for key in ("config", "trainer"):
+    for key in ("config", "trainer", "controller"):
         if key not in data:
             raise CheckpointError(f"checkpoint={str(path)!r} is incomplete: no {key!r} entry")
     return data

@@ -1,6 +1,13 @@
-"""The online learning rule of Section 4.2: critic by the Bellman error, action model by ``J^2/2``.
+"""The online learning step of Section 4.2, written once as a pure function of tensors.
 
-One call of ``ADHDP.update`` is one sampling step of learning for every learner at once:
+``ADHDP.step(state)`` is one sampling period for every learner at once: act, explore, step the plant,
+detect a failure and restart, pay the utility (Eq. 5), update the critic (Eq. 15-16) and the action
+model (Eq. 17-18), and guard against divergence. ``state`` holds everything that changes (weights,
+plant states, counters, the rule's own memory); the constants (models' structure, plant, settings)
+live in the ``ADHDP`` object. Gradients come from ``torch.func.grad`` over
+``torch.func.functional_call`` of the learner modules, so every critic and action model that is a
+``LearnerModule`` (the project's, or a user's own ``nn.Module`` of that shape) learns through the
+same path, and ``torch.compile(fullgraph=True)`` takes the whole step as one graph.
 
 - critic, Eq. (15)-(16): ``e_c = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]``,
   ``W_c <- W_c - l_c dE_c/dW_c`` with ``E_c = e_c^2 / 2``. Semi-gradient by default (the target is
@@ -18,47 +25,48 @@ standard temporal-difference reading above is what its Eq. (13) iteration means.
 
 Options beyond the paper (each off by default, so the default is the paper's one-sample rule):
 
+- ``explore > 0``: during learning only, each actuator's applied force is replaced by the other
+  element of ``{-F_i, +F_i}`` with this probability. A deterministic bang-bang action leaves the
+  critic's ``u`` dependence (Eq. 14, 18) unobserved near most states.
 - ``replay > 0``: a per-learner ring buffer of the last ``replay`` transitions already seen; every
   critic and action cycle then applies Eq. (16)/(18) to the mean error over the current transition
   plus ``replay_batch - 1`` transitions drawn from that buffer (targets recomputed with the current
-  weights). The paper updates on the current sample only; replay re-uses the same online data so
-  that the short 30 s of plant time teaches more (Si and Wang 2001 iterate many cycles per step).
-  The buffer is part of ``state_dict`` (so checkpoints resume exactly).
+  weights). Si and Wang (2001) iterate many cycles per step on the same online data.
 - ``actor_on_failure=False``: the action model is not updated on the step that fails. The paper is
-  silent; updating there (the default, the literal reading) makes the action model follow a critic
-  whose ``u`` dependence at the pre-failure state was just raised for the applied force, i.e. it
-  blames the last action for a failure that was decided many steps earlier. docs/results.md measures
-  it: updating there costs the default 2 points of success (0.949 against 0.969 on seed 100).
-- ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17); the gradient then no longer
-  vanishes where the critic's estimate is near zero.
-- ``critic_rule="rls"``: the critic weights of a critic linear in its weights (``J = Wc . phi(x, u)``,
-  one weight tensor and a ``phi`` method) are set by recursive least-squares temporal differences
-  (RLS-TD, Bradtke and Barto 1996) instead of the gradient step of Eq. (16). Per learner it keeps
-  ``P ~ (sum_k phi_k (phi_k - gamma phi'_k)^T)^-1`` (float64, ``P_0 = rls_p0 I``) and after every
-  transition makes ``Wc`` the least-squares fixed point of the Bellman error Eq. (15) over all
-  transitions seen so far (with forgetting factor ``rls_forget``; 1 keeps them all). That is the point
-  that infinitely many replayed Eq. (16) cycles would converge to, so the critic's objective is the
-  paper's; it departs from the paper's one-gradient-step rule because 30 s of single-sample steps
-  cannot fit the long-horizon (gamma near 1) values the cart loop needs. ``lr_critic`` and
-  ``critic_cycles`` are not used; the action model still learns by Eq. (17)-(18) through this critic.
+  silent; updating there (the literal reading) makes the action model follow a critic whose ``u``
+  dependence at the pre-failure state was just raised for the applied force, i.e. it blames the last
+  action for a failure that was decided many steps earlier (docs/results.md measures it).
+- ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17).
+- ``critic_rule="rls"``: the critic weights of a critic linear in one weight tensor
+  (``J = Wc . phi(x, u)``) are set by recursive least-squares temporal differences (RLS-TD, Bradtke
+  and Barto 1996) instead of the gradient step of Eq. (16): after every transition ``Wc`` is the
+  least-squares fixed point of the Bellman error Eq. (15) over all transitions seen (forgetting factor
+  ``rls_forget``). It is a separate rule because it is not a gradient step: it keeps a matrix
+  ``P`` per learner (float64) that no autograd path produces. ``lr_critic`` and ``critic_cycles`` are
+  not used; the action model still learns by Eq. (17)-(18) through this critic.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
+from torch.func import grad
 
 from slvsc_torch import rng
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.surface import sliding_surface, utility
+from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
 
 BELLMAN = ("semi_gradient", "residual")
 ACTOR_LOSSES = ("half_square", "J")
 CRITIC_RULES = ("sgd", "rls")
 
+State = dict  # {"x", "step", "failures", "diverged", "params": {"critic", "actor"}, ...}
 
-@dataclass
+
+@dataclass(frozen=True)
 class ADHDPSettings:
     gamma: float = 0.95
     lr_critic: float = 0.03
@@ -69,203 +77,26 @@ class ADHDPSettings:
     failure_cost: float | None = 20.0
     replay: int = 0
     replay_batch: int = 32
-    replay_seed: int = 0
     actor_loss: str = "half_square"
     critic_rule: str = "sgd"
     rls_p0: float = 1.0
     rls_forget: float = 1.0
     actor_on_failure: bool = True
+    explore: float = 0.0
 
-
-class ADHDP:
-    """Batched online updates of Eq. (15)-(18) with per-learner divergence containment.
-
-    A learner whose weights would become non-finite keeps its previous weights and is marked
-    ``diverged``; it gets no further updates, and the other learners are untouched.
-    """
-
-    def __init__(self, controller: SelfLearningController, settings: ADHDPSettings) -> None:
-        if settings.bellman not in BELLMAN:
-            raise ValueError(f"bellman={settings.bellman!r} is not known; allowed: {list(BELLMAN)}")
-        if settings.actor_loss not in ACTOR_LOSSES:
-            raise ValueError(
-                f"actor_loss={settings.actor_loss!r} is not known; allowed: {list(ACTOR_LOSSES)}"
-            )
-        if settings.replay < 0 or settings.replay_batch < 1:
+    def check(self) -> None:
+        if self.bellman not in BELLMAN:
+            raise ValueError(f"bellman={self.bellman!r} is not known; allowed: {list(BELLMAN)}")
+        if self.actor_loss not in ACTOR_LOSSES:
+            raise ValueError(f"actor_loss={self.actor_loss!r} is not known; allowed: {list(ACTOR_LOSSES)}")
+        if self.critic_rule not in CRITIC_RULES:
+            raise ValueError(f"critic_rule={self.critic_rule!r} is not known; allowed: {list(CRITIC_RULES)}")
+        if self.replay < 0 or self.replay_batch < 1:
             raise ValueError("replay must be >= 0 and replay_batch >= 1")
-        if settings.critic_rule not in CRITIC_RULES:
-            raise ValueError(
-                f"critic_rule={settings.critic_rule!r} is not known; allowed: {list(CRITIC_RULES)}"
-            )
-        if settings.critic_rule == "rls":
-            params = list(controller.critic.parameters())
-            if not hasattr(controller.critic, "phi") or len(params) != 1:
-                raise ValueError("critic_rule='rls' needs a critic linear in one weight tensor with phi()")
-            if not (settings.rls_p0 > 0 and 0 < settings.rls_forget <= 1):
-                raise ValueError("rls_p0 must be > 0 and rls_forget in (0, 1]")
-        self.controller, self.settings = controller, settings
-        device = controller.delta.device
-        self.diverged = torch.zeros(controller.n_learners, dtype=torch.bool, device=device)
-        self._buffer: dict[str, torch.Tensor] | None = None
-        self._filled = 0
-        self._writes = 0
-        self._P: torch.Tensor | None = None  # RLS-TD inverse-correlation matrices, (N, F, F) float64
-
-    def state_dict(self) -> dict:
-        """Everything the rule carries between steps: divergence marks, RLS matrices, replay buffer."""
-        state = {"diverged": self.diverged, "filled": self._filled, "writes": self._writes}
-        if self._P is not None:
-            state["P"] = self._P
-        if self._buffer is not None:
-            state["buffer"] = dict(self._buffer)
-        return state
-
-    def load_state_dict(self, state: dict) -> None:
-        device = self.diverged.device
-        self.diverged = state["diverged"].to(device)
-        self._filled, self._writes = int(state.get("filled", 0)), int(state.get("writes", 0))
-        self._P = state["P"].to(device) if "P" in state else None
-        self._buffer = {k: v.to(device) for k, v in state["buffer"].items()} if "buffer" in state else None
-
-    def _remember(self, x, u, x_next, U_next, failed) -> None:
-        """Write the current transition (one per learner) into the ring buffer."""
-        cap = self.settings.replay
-        item = {"x": x, "u": u, "x_next": x_next, "U_next": U_next, "failed": failed}
-        if self._buffer is None:
-            self._buffer = {
-                k: torch.zeros((v.shape[0], cap, *v.shape[1:]), dtype=v.dtype, device=v.device)
-                for k, v in item.items()
-            }
-        slot = self._writes % cap
-        for k, v in item.items():
-            self._buffer[k][:, slot] = v
-        self._writes += 1
-        self._filled = min(self._filled + 1, cap)
-
-    def _batch(self, x, u, x_next, U_next, failed, cycle: int):
-        """The current transition plus ``replay_batch - 1`` replayed ones, shape ``(N, B, ...)``."""
-        cur = (x.unsqueeze(1), u.unsqueeze(1), x_next.unsqueeze(1), U_next.unsqueeze(1), failed.unsqueeze(1))
-        if self.settings.replay == 0 or self.settings.replay_batch == 1:
-            return cur
-        n, b = x.shape[0], self.settings.replay_batch - 1
-        ids = torch.arange(n, device=x.device).view(n, 1)
-        counter = (self._writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
-        draw = rng.uniform(self.settings.replay_seed, ids, counter, rng.STREAM_REPLAY, torch.float64)
-        idx = (draw * self._filled).long().clamp_max(self._filled - 1)
-        buf = self._buffer
-        take = [
-            torch.gather(
-                buf[k], 1, idx.view(n, b, *([1] * (buf[k].dim() - 2))).expand(n, b, *buf[k].shape[2:])
-            )
-            for k in ("x", "u", "x_next", "U_next", "failed")
-        ]
-        return tuple(torch.cat((c, t), dim=1) for c, t in zip(cur, take, strict=True))
-
-    def _sgd(
-        self,
-        params: list[torch.nn.Parameter],
-        loss: torch.Tensor,
-        lr: float,
-        hold: torch.Tensor | None = None,
-    ) -> None:
-        """``W <- W - lr dE/dW`` per learner; learners where ``hold`` is set keep their weights."""
-        grads = torch.autograd.grad(loss, params)
-        with torch.no_grad():
-            keep = (~self.diverged).to(params[0].dtype)
-            new = [
-                p - lr * g * keep.view(-1, *([1] * (p.dim() - 1))) for p, g in zip(params, grads, strict=True)
-            ]
-            finite = torch.stack([w.reshape(w.shape[0], -1).isfinite().all(1) for w in new]).all(0)
-            if hold is not None:
-                finite |= hold
-            self.diverged |= ~finite
-            frozen = self.diverged if hold is None else self.diverged | hold
-            for p, w in zip(params, new, strict=True):
-                p.copy_(torch.where(frozen.view(-1, *([1] * (p.dim() - 1))), p, w))
-
-    def _phi(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
-        ctrl = self.controller
-        return ctrl.critic.phi(ctrl.observe(x, ctrl.critic.obs), u / ctrl.force_mag)
-
-    def _rls_critic(self, x, u, x_next, U_next, failed) -> tuple[torch.Tensor, torch.Tensor]:
-        """One RLS-TD step per learner (``critic_rule="rls"``); returns ``J`` and ``e_c`` (Eq. 15)."""
-        ctrl, st = self.controller, self.settings
-        (W,) = ctrl.critic.parameters()
-        f = self._phi(x, u).double()
-        with torch.no_grad():
-            fn = self._phi(x_next, ctrl.act(x_next)).double()
-            r = U_next.double()
-            if st.failure_cost is not None:  # a failed trial: fixed target, no bootstrap
-                fn = torch.where(failed.unsqueeze(-1), torch.zeros_like(fn), fn)
-                r = torch.where(failed, torch.full_like(r, st.failure_cost), r)
-            if self._P is None:
-                eye = torch.eye(f.shape[-1], dtype=torch.float64, device=f.device)
-                self._P = (st.rls_p0 * eye).repeat(f.shape[0], 1, 1)
-            w = W.double()
-            d = f - st.gamma * fn
-            Pf = torch.bmm(self._P, f.unsqueeze(-1)).squeeze(-1)
-            dP = torch.bmm(d.unsqueeze(1), self._P).squeeze(1)
-            k = Pf / (st.rls_forget + (d * Pf).sum(-1, keepdim=True))
-            e_c = (d * w).sum(-1) - r  # = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]
-            w_new = w - k * e_c.unsqueeze(-1)
-            ok = ~self.diverged & w_new.isfinite().all(-1) & k.isfinite().all(-1)
-            self.diverged |= ~ok
-            k_ok = torch.where(ok.unsqueeze(-1), k, torch.zeros_like(k))
-            # P <- (P - k (d^T P)) / forget, in place; a learner that is not ok keeps its P and Wc
-            self._P.baddbmm_(k_ok.unsqueeze(-1), dP.unsqueeze(1), alpha=-1.0)
-            if st.rls_forget != 1.0:
-                self._P.div_(torch.where(ok, st.rls_forget, 1.0).to(k.dtype).view(-1, 1, 1))
-            W.copy_(torch.where(ok.unsqueeze(-1), w_new, w).to(W.dtype))
-            J = (f * w).sum(-1)
-        return J.to(W.dtype), e_c.to(W.dtype)
-
-    def critic_targets(self, x_next, U_next, failed):
-        """``U_{n+1} + gamma J(x_{n+1}, u_{n+1})``, or ``failure_cost`` where the trial failed."""
-        ctrl, st = self.controller, self.settings
-        u_next = ctrl.act(x_next)
-        J_next = ctrl.J(x_next, u_next)
-        target = U_next + st.gamma * J_next
-        if st.failure_cost is not None:
-            target = torch.where(failed, torch.full_like(target, st.failure_cost), target)
-        return target
-
-    def update(self, x, u, x_next, U_next, failed) -> dict[str, torch.Tensor]:
-        """One learning step for all learners; returns per-learner ``J``, ``e_c``, ``e_a``."""
-        ctrl, st = self.controller, self.settings
-        if st.replay > 0:
-            self._remember(x, u, x_next, U_next, failed)
-        critic_params = list(ctrl.critic.parameters())
-        e_c = J = None
-        for cycle in range(st.critic_cycles if st.critic_rule == "sgd" else 0):
-            bx, bu, bxn, bU, bf = self._batch(x, u, x_next, U_next, failed, 2 * cycle)
-            with torch.enable_grad():
-                if st.bellman == "residual":
-                    u_next = ctrl.act(bxn)
-                    target = bU + st.gamma * ctrl.J(bxn, u_next)
-                    if st.failure_cost is not None:
-                        target = torch.where(bf, torch.full_like(target, st.failure_cost), target)
-                else:
-                    with torch.no_grad():
-                        target = self.critic_targets(bxn, bU, bf)
-                J = ctrl.J(bx, bu)
-                e_c = J - target
-                self._sgd(critic_params, 0.5 * (e_c**2).mean(1).sum(), st.lr_critic)
-        if st.critic_rule == "rls":
-            J, e_c = self._rls_critic(x, u, x_next, U_next, failed)
-        else:
-            J, e_c = J[:, 0], e_c[:, 0]
-        e_a = torch.zeros_like(e_c)
-        if ctrl.actor is not None:
-            actor_params = list(ctrl.actor.parameters())
-            for cycle in range(st.actor_cycles):
-                bx = self._batch(x, u, x_next, U_next, failed, 2 * cycle + 1)[0]
-                with torch.enable_grad():
-                    J_a = ctrl.J(bx, ctrl.action(bx))
-                    loss = J_a if st.actor_loss == "J" else 0.5 * J_a**2
-                    hold = None if st.actor_on_failure else failed
-                    self._sgd(actor_params, loss.mean(1).sum(), st.lr_actor, hold)
-                e_a = J_a[:, 0]
-        return {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
+        if not (self.rls_p0 > 0 and 0 < self.rls_forget <= 1):
+            raise ValueError("rls_p0 must be > 0 and rls_forget in (0, 1]")
+        if not 0.0 <= self.explore <= 1.0:
+            raise ValueError(f"explore={self.explore!r} is not allowed; it must be in [0, 1]")
 
 
 def transition_cost(
@@ -274,3 +105,264 @@ def transition_cost(
     """Sliding variable ``s`` (Eq. 3) and utility ``U`` (Eq. 5) of a state."""
     s = sliding_surface(x_next, c0)
     return s, utility(s, delta.to(s.dtype))
+
+
+def _per_learner(mask: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
+    return mask.view(-1, *([1] * (like.dim() - 1)))
+
+
+class ADHDP:
+    """The learning step of ``N`` independent learners, each with its own plant (Section 4.2, 5.2).
+
+    On a failure (``out_of_bounds``: a failure limit crossed, or a non-finite state) the learner's
+    plant restarts from a fresh random state drawn for that learner and step, and ``failures`` counts
+    it; a non-finite state never reaches the weights. A learner whose weights would become
+    non-finite keeps its previous weights and is marked ``diverged``; it gets no further updates, and
+    the other learners are untouched.
+    """
+
+    def __init__(
+        self,
+        controller: SelfLearningController,
+        plant: EulerLagrangePlant,
+        settings: ADHDPSettings,
+        *,
+        seed: int,
+        init_half_width: list[float],
+        limits: list[float],
+        dtype: torch.dtype = torch.float32,
+    ) -> None:
+        settings.check()
+        if settings.critic_rule == "rls":
+            params = list(controller.critic.parameters())
+            if not hasattr(controller.critic, "phi") or len(params) != 1:
+                raise ValueError("critic_rule='rls' needs a critic linear in one weight tensor with phi()")
+        self.controller, self.plant, self.settings = controller, plant, settings
+        self.seed, self.dtype = int(seed), dtype
+        self.device = controller.delta.device
+        self.init_half_width = [float(w) for w in init_half_width]
+        self.limits = torch.tensor([float(v) for v in limits], dtype=dtype, device=self.device)
+        self.learner_ids = torch.arange(controller.n_learners, device=self.device)
+        self.lazy_restart = False  # eager only: skip the restart draw on a step with no failure
+
+    # --- state ----------------------------------------------------------------------------------
+    def init_state(self) -> State:
+        """The state before the first step: the controller's weights, fresh plant states."""
+        n, st = self.controller.n_learners, self.settings
+        zero = torch.zeros((), dtype=torch.long, device=self.device)
+        state = {
+            "x": self.fresh_states(zero),
+            "step": zero,
+            "failures": torch.zeros(n, dtype=torch.long, device=self.device),
+            "diverged": torch.zeros(n, dtype=torch.bool, device=self.device),
+            "params": {
+                k: {n_: p.clone() for n_, p in v.items()}
+                for k, v in self.controller.parameters_dict().items()
+            },
+        }
+        if st.replay > 0:
+            state["writes"] = zero
+            state["buffer"] = self._empty_buffer(state["x"])
+        if st.critic_rule == "rls":
+            f = self._phi(state["x"], self.controller.act(state["x"]))
+            eye = torch.eye(f.shape[-1], dtype=torch.float64, device=self.device)
+            state["P"] = (st.rls_p0 * eye).repeat(n, 1, 1)
+        return state
+
+    def fresh_states(self, counter: torch.Tensor) -> torch.Tensor:
+        """Start (and restart) states, uniform in ``init_half_width``, drawn for (learner, counter)."""
+        return rng.random_states(
+            self.seed, self.learner_ids, counter.expand_as(self.learner_ids), self.init_half_width,
+            rng.STREAM_INIT, self.dtype,
+        )  # fmt: skip
+
+    def _empty_buffer(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
+        n, cap, m = x.shape[0], self.settings.replay, self.controller.n_inputs
+        z = lambda *shape, dtype=self.dtype: torch.zeros(n, cap, *shape, dtype=dtype, device=x.device)  # noqa: E731
+        return {
+            "x": z(x.shape[-1]),
+            "u": z(m),
+            "x_next": z(x.shape[-1]),
+            "U_next": z(),
+            "failed": z(dtype=torch.bool),
+        }
+
+    # --- the step -------------------------------------------------------------------------------
+    def step(self, state: State, learn: bool = True) -> tuple[State, dict[str, torch.Tensor]]:
+        """One sampling step for every learner: act, step the plant, learn, restart failures.
+
+        A pure function of ``state`` (no tensor is changed in place): returns the new state and the
+        step's record (``x`` the state reached, ``s``, ``U``, ``u``, ``failed``, ``J``, ``e_c``, ``e_a``).
+        ``learn=False`` runs the same step with the weights left as they are (the untrained baseline).
+        """
+        ctrl, st = self.controller, self.settings
+        params, x, step = state["params"], state["x"], state["step"]
+        u = ctrl.act(x, params)
+        if st.explore > 0.0:
+            u = torch.where(self._explore_draw(step, u) < st.explore, -u, u)
+        x_next = self.plant.step(x, u)
+        failed = out_of_bounds(x_next, self.limits)
+        x_next = torch.where(x_next.isfinite().all(-1, keepdim=True), x_next, x)
+        s_next, U_next = transition_cost(x_next, ctrl.c0, ctrl.delta)
+        U_next = torch.where(failed, torch.ones_like(U_next), U_next)
+        new = dict(state)
+        if learn:
+            new.update(self.update(state, x, u, x_next, U_next, failed))
+            stats = new.pop("stats")
+        else:
+            zeros = torch.zeros_like(U_next)
+            with torch.no_grad():
+                stats = {"J": ctrl.J(x, u, params), "e_c": zeros, "e_a": zeros}
+        new["step"] = step + 1
+        new["failures"] = state["failures"] + failed.long()
+        if self.lazy_restart and not bool(failed.any()):
+            new["x"] = x_next
+        else:
+            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(new["step"]), x_next)
+        return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
+
+    def _explore_draw(self, step: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        """One uniform number per (learner, actuator, step); actuator ``i`` has its own stream."""
+        m = u.shape[-1]
+        ids = self.learner_ids.view(-1, 1) if m > 1 else self.learner_ids
+        streams = rng.STREAM_EXPLORE + 16 * torch.arange(m, device=u.device) if m > 1 else rng.STREAM_EXPLORE
+        draw = rng.uniform(self.seed, ids, step.expand_as(ids), streams, u.dtype)
+        return draw.view(-1, m)
+
+    def update(self, state, x, u, x_next, U_next, failed) -> dict:
+        """Eq. (15)-(18) on one transition per learner: new ``params``, ``diverged`` (and the rule's
+        memory), with ``stats`` = per-learner ``J``, ``e_c``, ``e_a`` before the update."""
+        ctrl, st = self.controller, self.settings
+        out: dict = {}
+        writes = None
+        if st.replay > 0:
+            out["buffer"] = self._remember(state["buffer"], state["writes"], x, u, x_next, U_next, failed)
+            writes = out["writes"] = state["writes"] + 1
+        buffer = out.get("buffer")
+        pc, pa = dict(state["params"]["critic"]), dict(state["params"]["actor"])
+        diverged = state["diverged"]
+        if st.critic_rule == "rls":
+            pc, out["P"], diverged, J, e_c = self._rls_critic(
+                pc, pa, state["P"], diverged, x, u, x_next, U_next, failed
+            )
+        else:
+            for cycle in range(st.critic_cycles):
+                batch = self._batch(buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
+                grads, (J, e_c) = grad(self._critic_loss, has_aux=True)(pc, pa, *batch)
+                pc, diverged = self._sgd(pc, grads, st.lr_critic, diverged)
+            J, e_c = J[:, 0], e_c[:, 0]
+        e_a = torch.zeros_like(e_c)
+        if ctrl.actor is not None:
+            hold = None if st.actor_on_failure else failed
+            for cycle in range(st.actor_cycles):
+                bx = self._batch(buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)[0]
+                grads, J_a = grad(self._actor_loss, has_aux=True)(pa, pc, bx)
+                pa, diverged = self._sgd(pa, grads, st.lr_actor, diverged, hold)
+                e_a = J_a[:, 0]
+        out["params"] = {"critic": pc, "actor": pa}
+        out["diverged"] = diverged
+        out["stats"] = {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
+        return out
+
+    def _target(self, pc, pa, x_next, U_next, failed) -> torch.Tensor:
+        """``U_{n+1} + gamma J(x_{n+1}, u_{n+1})``, or ``failure_cost`` where the trial failed."""
+        params = {"critic": pc, "actor": pa}
+        target = U_next + self.settings.gamma * self.controller.J(
+            x_next, self.controller.act(x_next, params), params
+        )
+        if self.settings.failure_cost is not None:
+            target = torch.where(failed, torch.full_like(target, self.settings.failure_cost), target)
+        return target
+
+    def _critic_loss(self, pc, pa, x, u, x_next, U_next, failed):
+        """``sum over learners of mean_batch e_c^2 / 2`` (Eq. 15); aux: ``J`` and ``e_c``."""
+        if self.settings.bellman == "residual":
+            target = self._target(pc, pa, x_next, U_next, failed)
+        else:
+            target = self._target({k: v.detach() for k, v in pc.items()}, pa, x_next, U_next, failed).detach()
+        J = self.controller.J(x, u, {"critic": pc, "actor": pa})
+        e_c = J - target
+        return 0.5 * (e_c**2).mean(1).sum(), (J.detach(), e_c.detach())
+
+    def _actor_loss(self, pa, pc, x):
+        """``sum over learners of mean_batch E_a`` with ``e_a = J(x, u(x))`` (Eq. 17); aux: ``J``."""
+        params = {"critic": pc, "actor": pa}
+        J_a = self.controller.J(x, self.controller.action(x, params), params)
+        loss = J_a if self.settings.actor_loss == "J" else 0.5 * J_a**2
+        return loss.mean(1).sum(), J_a.detach()
+
+    @staticmethod
+    def _sgd(params, grads, lr, diverged, hold=None):
+        """``W <- W - lr dE/dW`` per learner (Eq. 16, 18); learners where ``hold`` is set keep their
+        weights, and a learner whose new weights are not finite keeps its old ones and is marked."""
+        keep = (~diverged).to(next(iter(params.values())).dtype)
+        new = {k: p - lr * grads[k] * _per_learner(keep, p) for k, p in params.items()}
+        finite = torch.stack([w.reshape(w.shape[0], -1).isfinite().all(1) for w in new.values()]).all(0)
+        if hold is not None:
+            finite = finite | hold
+        diverged = diverged | ~finite
+        frozen = diverged if hold is None else diverged | hold
+        return {k: torch.where(_per_learner(frozen, p), p, new[k]) for k, p in params.items()}, diverged
+
+    # --- replay ---------------------------------------------------------------------------------
+    def _remember(self, buffer, writes, x, u, x_next, U_next, failed):
+        """The ring buffer with the current transition (one per learner) written at ``writes % cap``."""
+        cap = self.settings.replay
+        hit = torch.arange(cap, device=x.device) == writes % cap
+        item = {"x": x, "u": u, "x_next": x_next, "U_next": U_next, "failed": failed}
+        return {
+            k: torch.where(hit.view(1, cap, *([1] * (v.dim() - 1))), v.unsqueeze(1), buffer[k])
+            for k, v in item.items()
+        }
+
+    def _batch(self, buffer, writes, x, u, x_next, U_next, failed, cycle: int):
+        """The current transition plus ``replay_batch - 1`` replayed ones, shape ``(N, B, ...)``."""
+        cur = (x.unsqueeze(1), u.unsqueeze(1), x_next.unsqueeze(1), U_next.unsqueeze(1), failed.unsqueeze(1))
+        if self.settings.replay == 0 or self.settings.replay_batch == 1:
+            return cur
+        n, b = x.shape[0], self.settings.replay_batch - 1
+        filled = torch.clamp(writes, max=self.settings.replay)
+        counter = (writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
+        draw = rng.uniform(self.seed, self.learner_ids.view(n, 1), counter, rng.STREAM_REPLAY, torch.float64)
+        idx = torch.minimum((draw * filled).long(), filled - 1)
+        take = []
+        for k in ("x", "u", "x_next", "U_next", "failed"):
+            v = buffer[k]
+            take.append(torch.gather(v, 1, idx.view(n, b, *([1] * (v.dim() - 2))).expand(n, b, *v.shape[2:])))
+        return tuple(torch.cat((c, t), dim=1) for c, t in zip(cur, take, strict=True))
+
+    # --- RLS-TD ---------------------------------------------------------------------------------
+    def _phi(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        ctrl = self.controller
+        return ctrl.critic.phi(ctrl.observe(x, ctrl.critic.obs), u / ctrl.output_map.force(u))
+
+    def _rls_critic(self, pc, pa, P, diverged, x, u, x_next, U_next, failed):
+        """One RLS-TD step per learner (``critic_rule="rls"``); returns ``J`` and ``e_c`` (Eq. 15)."""
+        st = self.settings
+        ((name, W),) = pc.items()
+        f = self._phi(x, u).double()
+        fn = self._phi(x_next, self.controller.act(x_next, {"critic": pc, "actor": pa})).double()
+        r = U_next.double()
+        if st.failure_cost is not None:  # a failed trial: fixed target, no bootstrap
+            fn = torch.where(failed.unsqueeze(-1), torch.zeros_like(fn), fn)
+            r = torch.where(failed, torch.full_like(r, st.failure_cost), r)
+        w = W.double()
+        d = f - st.gamma * fn
+        Pf = torch.bmm(P, f.unsqueeze(-1)).squeeze(-1)
+        dP = torch.bmm(d.unsqueeze(1), P).squeeze(1)
+        k = Pf / (st.rls_forget + (d * Pf).sum(-1, keepdim=True))
+        e_c = (d * w).sum(-1) - r  # = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]
+        w_new = w - k * e_c.unsqueeze(-1)
+        ok = ~diverged & w_new.isfinite().all(-1) & k.isfinite().all(-1)
+        k_ok = torch.where(ok.unsqueeze(-1), k, torch.zeros_like(k))
+        P = torch.baddbmm(P, k_ok.unsqueeze(-1), dP.unsqueeze(1), alpha=-1.0)
+        if st.rls_forget != 1.0:
+            P = P / torch.where(ok, st.rls_forget, 1.0).to(k.dtype).view(-1, 1, 1)
+        W = torch.where(ok.unsqueeze(-1), w_new, w).to(W.dtype)
+        J = (f * w).sum(-1)
+        return {name: W}, P, diverged | ~ok, J.to(W.dtype), e_c.to(W.dtype)
+
+
+def limits_tensor(limits: list[float | None]) -> list[float]:
+    """Failure limits with ``None`` (no limit) as infinity."""
+    return [math.inf if v is None else float(v) for v in limits]

@@ -1,112 +1,101 @@
 """Many independent learners, each with its own plant, learning online (Section 4.2 and 5.2).
 
-The trainer owns the plant states and counters and calls the learning rule once per sampling step.
-It knows nothing about Hydra, TensorBoard or files; the scripts wire those to it.
+The trainer owns the learning state and advances it with ``ADHDP.step``, eagerly or compiled whole
+with ``torch.compile(fullgraph=True)``. It knows nothing about Hydra, TensorBoard or files; the
+scripts wire those to it.
 """
 
 from __future__ import annotations
 
+import time
+
 import torch
 
-from slvsc_torch import rng
-from slvsc_torch.control.controller import SelfLearningController
-from slvsc_torch.learning.adhdp import ADHDP, transition_cost
-from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
-from slvsc_torch.rng import STREAM_EXPLORE, STREAM_INIT, random_states
+from slvsc_torch.learning.adhdp import ADHDP
 
 
 class Trainer:
     """``N`` learners stepping their own plants and learning at every sampling step.
 
-    On a failure (``out_of_bounds``) the learner's plant restarts from a fresh random state drawn for
-    that learner and step, and ``failures`` counts it.
-
-    ``explore`` (default 0, the paper's rule) is the probability that, during learning only, the
-    applied force is replaced by the other element of Omega; the paper applies the action model's
-    output, but a deterministic bang-bang action leaves the critic's ``u`` dependence (Eq. 14, 18)
-    unobserved near most states, so flipping a few actions lets ``J(x, u)`` see both forces. Omega is
-    the symmetric ``{-F, +F}``, so the other element is ``-u``.
+    ``compile=True`` runs the step through ``torch.compile(fullgraph=True, dynamic=False)``: one
+    graph per (learn or not) and shape, compiled on the first call (its time is ``compile_s``);
+    inductor's on-disk cache makes later runs of the same shape compile in seconds. The numbers are
+    those of the eager step to round-off (tests/test_engine.py).
     """
 
-    def __init__(
-        self,
-        plant: EulerLagrangePlant,
-        controller: SelfLearningController,
-        adhdp: ADHDP,
-        seed: int,
-        init_half_width: list[float],
-        limits: list[float],
-        dtype: torch.dtype = torch.float32,
-        explore: float = 0.0,
-    ) -> None:
-        if not 0.0 <= explore <= 1.0:
-            raise ValueError(f"explore={explore!r} is not allowed; it must be in [0, 1]")
-        self.explore = float(explore)
-        self.plant, self.controller, self.adhdp = plant, controller, adhdp
-        self.seed, self.dtype = int(seed), dtype
-        self.device = controller.delta.device
-        n = controller.n_learners
-        self.learner_ids = torch.arange(n, device=self.device)
-        self.init_half_width = list(init_half_width)
-        self.limits = torch.tensor([float(v) for v in limits], dtype=dtype, device=self.device)
-        self.step_count = 0
-        self.failures = torch.zeros(n, dtype=torch.long, device=self.device)
-        self.x = self._fresh(torch.zeros(n, dtype=torch.long, device=self.device))
+    def __init__(self, rule: ADHDP, compile: bool = False) -> None:
+        self.rule = rule
+        self.controller = rule.controller
+        self.compiled = bool(compile)
+        self.state = rule.init_state()
+        self.compile_s = 0.0
+        self._fns: dict[bool, object] = {}
+        rule.lazy_restart = not self.compiled
 
-    def _fresh(self, counter: torch.Tensor) -> torch.Tensor:
-        return random_states(
-            self.seed, self.learner_ids, counter, self.init_half_width, STREAM_INIT, self.dtype
-        )
+    # --- views of the state -----------------------------------------------------------------------
+    @property
+    def x(self) -> torch.Tensor:
+        return self.state["x"]
+
+    @property
+    def step_count(self) -> int:
+        return int(self.state["step"])
+
+    @property
+    def failures(self) -> torch.Tensor:
+        return self.state["failures"]
+
+    @property
+    def diverged(self) -> torch.Tensor:
+        return self.state["diverged"]
+
+    # --- stepping ---------------------------------------------------------------------------------
+    def _fn(self, learn: bool):
+        fn = self._fns.get(learn)
+        if fn is None:
+            step = self.rule.step
+            if self.compiled:
+                fn = torch.compile(lambda s: step(s, learn), fullgraph=True, dynamic=False)
+                t0 = time.perf_counter()
+                fn(self.state)  # compile now, result discarded: the step is pure
+                self.compile_s += time.perf_counter() - t0
+            else:
+                fn = lambda s: step(s, learn)  # noqa: E731
+            self._fns[learn] = fn
+        return fn
+
+    def warm_up(self, learn: bool = True) -> None:
+        """Compile the step now (a no-op when eager), so that timing starts after it."""
+        self._fn(learn)
 
     def learn_step(self, record: bool = False, learn: bool = True) -> dict[str, torch.Tensor] | None:
-        """One sampling step for every learner: act, step the plant, learn, restart failures.
+        """One sampling step for every learner; returns the step's record when ``record``."""
+        self.state, out = self._fn(learn)(self.state)
+        return out if record else None
 
-        ``learn=False`` runs the same step with the weights left as they are (the untrained baseline).
-        """
-        ctrl = self.controller
-        x = self.x
-        u = ctrl.act(x)
-        if self.explore > 0.0:
-            draw = rng.uniform(
-                self.seed,
-                self.learner_ids,
-                torch.full_like(self.learner_ids, self.step_count),
-                STREAM_EXPLORE,
-                x.dtype,
-            )
-            u = torch.where((draw < self.explore).unsqueeze(-1), -u, u)
-        x_next = self.plant.step(x, u)
-        failed = out_of_bounds(x_next, self.limits)
-        finite = x_next.isfinite().all(-1, keepdim=True)
-        x_next = torch.where(finite, x_next, x)  # a non-finite state is a failure; it never reaches Wc
-        s_next, U_next = transition_cost(x_next, ctrl.c0, ctrl.delta)
-        U_next = torch.where(failed, torch.ones_like(U_next), U_next)
-        if learn:
-            stats = self.adhdp.update(x, u, x_next, U_next, failed)
-        else:
-            zeros = torch.zeros_like(U_next)
-            with torch.no_grad():
-                stats = {"J": self.controller.J(x, u), "e_c": zeros, "e_a": zeros}
-        self.step_count += 1
-        self.failures += failed.long()
-        restart = self._fresh(torch.full_like(self.learner_ids, self.step_count))
-        self.x = torch.where(failed.unsqueeze(-1), restart, x_next)
-        if not record:
-            return None
-        return {"x": x_next, "s": s_next, "U": U_next, "u": u[..., 0], "failed": failed, **stats}
+    def write_back(self):
+        """Copy the learned weights into ``controller`` (for freezing, evaluation and checkpoints)."""
+        with torch.no_grad():
+            for kind, module in (("critic", self.controller.critic), ("actor", self.controller.actor)):
+                for name, p in ({} if module is None else dict(module.named_parameters())).items():
+                    p.copy_(self.state["params"][kind][name])
+        return self.controller
 
     def state_dict(self) -> dict:
-        return {
-            "x": self.x,
-            "step_count": self.step_count,
-            "failures": self.failures,
-            "adhdp": self.adhdp.state_dict(),
-            "controller": self.controller.state_dict(),
-        }
+        return {k: v for k, v in self.state.items()}
 
     def load_state_dict(self, state: dict) -> None:
-        self.controller.load_state_dict(state["controller"])
-        self.x = state["x"].to(self.device, self.dtype)
-        self.step_count = int(state["step_count"])
-        self.failures = state["failures"].to(self.device)
-        self.adhdp.load_state_dict(state["adhdp"])
+        """Continue from a ``state_dict``; the keys and shapes must be those of this trainer's state."""
+        device = self.rule.device
+
+        def move(ref, new, key):
+            if isinstance(ref, dict):
+                if set(ref) != set(new):
+                    raise KeyError(f"{key}: expected entries {sorted(ref)}, found {sorted(new)}")
+                return {k: move(ref[k], new[k], f"{key}.{k}") for k in ref}
+            if tuple(ref.shape) != tuple(new.shape):
+                raise RuntimeError(f"{key}: shape {tuple(new.shape)} where {tuple(ref.shape)} is expected")
+            return new.to(device=device, dtype=ref.dtype)
+
+        self.state = move(self.state, state, "state")
+        self.write_back()
