@@ -6,10 +6,12 @@ import pytest
 import torch
 
 import slvsc_torch
-from slvsc_torch.build import build_controller, build_plant, run_evaluation
+from slvsc_torch.build import build_controller, build_plant, limits_of, run_evaluation
 from slvsc_torch.config import validate
 from slvsc_torch.io import checkpoint as ckpt
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from slvsc_torch.plants.base import out_of_bounds
+from slvsc_torch.rng import STREAM_EVAL, random_states
 from slvsc_torch.runner import evaluate_checkpoint, train
 from tests.conftest import small_config
 
@@ -51,12 +53,35 @@ def test_reloaded_checkpoint_gives_identical_metrics(trained):
 
 
 def test_frozen_controller_matches_the_protocol_run_on_the_batched_models(trained):
+    # the protocol runs all learners' batched models at once; here each learner's FrozenController
+    # from load_controller drives its own plant, one state at a time, from the same episode starts
     cfg, out, _ = trained
     ctrl = build_controller(cfg, init=False)
     ctrl.load_state_dict(load_checkpoint(out / "checkpoints" / "last.pt")["trainer"]["controller"])
-    r1 = run_evaluation(cfg, build_plant(cfg), ctrl)
-    r2 = run_evaluation(cfg, build_plant(cfg), ctrl)
-    assert torch.equal(r1.max_abs_theta, r2.max_abs_theta)
+    protocol = run_evaluation(cfg, build_plant(cfg), ctrl, record=True)
+    plant, e = build_plant(cfg), cfg.eval
+    limits = torch.tensor(limits_of(cfg))
+    steps, settle = round(e.episode_s / cfg.plant.tau), round(e.settle_s / cfg.plant.tau)
+    for i in range(cfg.learners):
+        frozen = slvsc_torch.load_controller(out / "checkpoints" / "last.pt", learner=i)
+        max_theta = 0.0  # largest |theta| for k >= settle over the learner's episodes
+        for j in range(e.episodes):
+            x = random_states(
+                cfg.seed, torch.tensor(i), torch.tensor(j), cfg.init.half_width, STREAM_EVAL, torch.float32
+            )
+            trajectory, failed = [x], False
+            for k in range(1, steps + 1):
+                if not failed:  # a failed episode stops where it failed
+                    x = plant.step(x, frozen(x))
+                    failed = bool(out_of_bounds(x, limits))
+                if k >= settle:
+                    max_theta = max(max_theta, abs(float(x[0])))
+                trajectory.append(x)
+            assert failed == bool(protocol.failed[i, j]), (i, j)
+            if (i, j) == (0, 0):
+                assert torch.equal(torch.stack(trajectory), protocol.trajectory)
+        assert max_theta == float(protocol.max_abs_theta[i]), i
+    assert protocol.failed.any() and not protocol.failed.all()  # both outcomes are compared
 
 
 def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypatch):
