@@ -1,4 +1,4 @@
-"""slvsc_torch: self-learning variable structure control (Li et al., Sensors 2012) in PyTorch.
+"""slvsc_torch: self-learning variable structure control (Chen et al., Sensors 2012) in PyTorch.
 
 The public surface is small: ``slvsc_torch.plants`` (batched Euler-Lagrange plants, the cart-pole),
 ``slvsc_torch.control`` (surface, utility, critic and action models), ``slvsc_torch.learning`` (the
