@@ -101,9 +101,16 @@ def test_a_non_finite_plant_state_is_a_failure_that_restarts_the_trial_and_spare
     assert torch.isfinite(t.controller.critic.W).all() and not t.adhdp.diverged.any()
 
 
-def test_diverged_learners_are_counted_in_metrics(tmp_path):
-    metrics = train(small_config(), tmp_path)
-    assert metrics["diverged"] == 0 and "diverged" in json.loads((tmp_path / "metrics.json").read_text())
+@pytest.mark.parametrize(("lr_critic", "diverging"), [(0.03, "none"), (1e3, "all")])
+def test_diverged_learners_are_counted_in_metrics_and_keep_finite_weights(tmp_path, lr_critic, diverging):
+    # a critic step size of 1e3 drives every learner's critic weights past float32 within a few steps
+    cfg = small_config(lr_critic=lr_critic)
+    metrics = train(cfg, tmp_path)
+    assert metrics["diverged"] == {"none": 0, "all": cfg.learners}[diverging]
+    assert json.loads((tmp_path / "metrics.json").read_text())["diverged"] == metrics["diverged"]
+    weights = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["trainer"]["controller"]
+    assert all(torch.isfinite(w).all() for w in weights.values())  # the guard keeps the last finite ones
+    assert 0.0 <= metrics["success_rate"] <= 1.0  # the evaluation still runs on the kept weights
 
 
 def test_joblib_launcher_runs_a_two_job_sweep_with_one_metrics_file_each(tmp_path):
