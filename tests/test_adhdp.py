@@ -1,26 +1,151 @@
-"""The online rule of Eq. (15)-(18) and the batched trainer."""
+"""The online rule of Eq. (15)-(18), checked against oracles written out in this file, and the trial
+mechanics of the learning step (restarts, divergence, independence of learners)."""
 
 import math
 
+import numpy as np
 import pytest
 import torch
 
+from slvsc_torch.control import OutputMap, SelfLearningController
+from slvsc_torch.control.actor import MLPActor, SurfaceActor
+from slvsc_torch.control.critic import LinearCritic, MLPCritic
 from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
 from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import CartPole
 from tests.test_models import controller
 
 LIMITS = [math.radians(12), 2.4, math.inf, math.inf]
+F, C0, DELTA, CENTERS, SPAN = 10.0, 10.0, (2.0, 12.0), 3, 2.0
+GAMMA, LC, LA, COST = 0.9, 0.05, 0.07, 10.0
+
+# Three transitions written out: state, applied force, utility of the next state, failed?
+X = [[0.05, 0.1, -0.2, 0.3], [-0.02, -0.4, 0.1, 0.0], [0.08, 0.0, 0.5, -0.2]]
+U_APPLIED = [[10.0], [-10.0], [10.0]]
+U_NEXT = [0.0, 1.0, 1.0]
+FAILED = [False, True, False]
 
 
-def transition(n, seed=0):
-    g = torch.Generator().manual_seed(seed)
-    x = 0.1 * torch.randn(n, 4, generator=g, dtype=torch.float64)
-    u = torch.where(torch.rand(n, 1, generator=g) < 0.5, -10.0, 10.0).to(torch.float64)
-    x_next = CartPole().step(x, u)
-    U = (torch.rand(n, generator=g) < 0.5).to(torch.float64)
-    failed = torch.rand(n, generator=g) < 0.3
-    return x, u, x_next, U, failed
+def rule_for(ctrl, **settings) -> ADHDP:
+    st = ADHDPSettings(**{"gamma": GAMMA, "lr_critic": LC, "lr_actor": LA, "failure_cost": COST, **settings})
+    return ADHDP(
+        ctrl, CartPole(), st, seed=0, init_half_width=[0.1, 0, 0, 0], limits=LIMITS, dtype=torch.float64
+    )
+
+
+def hand_psi(x) -> np.ndarray:
+    """Gaussian RBFs on a 3 x 3 grid over z = s / delta, written out (features.RBFGrid's definition)."""
+    x = np.asarray(x, dtype=float)
+    z = np.clip([(C0 * x[0] + x[2]) / DELTA[0], (C0 * x[1] + x[3]) / DELTA[1]], -SPAN, SPAN)
+    grid = np.linspace(-SPAN, SPAN, CENTERS)
+    sigma = 2 * SPAN / (CENTERS - 1)
+    g = [np.exp(-((z[d] - grid) ** 2) / (2 * sigma**2)) for d in range(2)]
+    return np.array([g[0][i] * g[1][j] for i in range(CENTERS) for j in range(CENTERS)])
+
+
+def hand_z(x) -> np.ndarray:
+    return np.array([(C0 * x[0] + x[2]) / DELTA[0], (C0 * x[1] + x[3]) / DELTA[1]])
+
+
+def linear_surface_controller(n=3):
+    c, a = LinearCritic(n, 2, centers=CENTERS, span=SPAN), SurfaceActor(n, 2)
+    c.init_parameters(5, torch.arange(n), 100, 0.3)
+    a.init_parameters(5, torch.arange(n), 200, 0.3)
+    return SelfLearningController(c, a, OutputMap(F), C0, list(DELTA)).double()
+
+
+def transitions():
+    x = torch.tensor(X, dtype=torch.float64)
+    u = torch.tensor(U_APPLIED, dtype=torch.float64)
+    return x, u, CartPole().step(x, u), torch.tensor(U_NEXT, dtype=torch.float64), torch.tensor(FAILED)
+
+
+def test_one_learning_step_is_eq_15_to_18_computed_by_hand():
+    """Bellman error with gamma, failure target, critic step (Eq. 16), and the action step (Eq. 18)
+    through dJ/du and the straight-through derivative F (1 - tanh^2 v), each by hand."""
+    ctrl = linear_surface_controller()
+    rule = rule_for(ctrl)
+    x, u, x_next, U, failed = transitions()
+    Wc0 = ctrl.critic.W.detach().numpy().copy()
+    Wa0 = ctrl.actor.W.detach().numpy()[:, 0, :].copy()
+    out = rule.update(rule.init_state(), x, u, x_next, U, failed)
+    K = CENTERS**2
+    for i in range(3):
+        psi, psi_next = hand_psi(X[i]), hand_psi(x_next[i].numpy())
+        phi = np.concatenate([psi, psi * U_APPLIED[i][0] / F])
+        u_next = F if Wa0[i] @ hand_z(x_next[i].numpy()) >= 0 else -F  # Section 5.2's clamp
+        J_next = Wc0[i] @ np.concatenate([psi_next, psi_next * u_next / F])
+        target = COST if FAILED[i] else U_NEXT[i] + GAMMA * J_next  # Eq. (13): B J = U + gamma J
+        J = Wc0[i] @ phi
+        e_c = J - target  # Eq. (15)
+        Wc1 = Wc0[i] - LC * e_c * phi  # Eq. (16): W - l_c dE_c/dW, dE_c/dW = e_c phi
+        z = hand_z(X[i])
+        v = Wa0[i] @ z
+        u_a = F if v >= 0 else -F
+        J_a = Wc1 @ np.concatenate([psi, psi * u_a / F])  # Eq. (17), with the critic just updated
+        dJ_du = Wc1[K:] @ psi / F
+        du_dv = F * (1 - np.tanh(v) ** 2)  # straight-through: the gradient of F tanh(v)
+        Wa1 = Wa0[i] - LA * J_a * dJ_du * du_dv * z  # Eq. (18): descent on E_a = J^2 / 2
+        np.testing.assert_allclose(out["stats"]["J"][i].item(), J, rtol=1e-12)
+        np.testing.assert_allclose(out["stats"]["e_c"][i].item(), e_c, rtol=1e-12)
+        np.testing.assert_allclose(out["stats"]["e_a"][i].item(), J_a, rtol=1e-12)
+        np.testing.assert_allclose(out["params"]["critic"]["W"][i].numpy(), Wc1, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(out["params"]["actor"]["W"][i, 0].numpy(), Wa1, rtol=1e-12, atol=1e-15)
+
+
+def test_a_failed_steps_target_is_exactly_the_failure_cost_and_another_steps_is_u_plus_gamma_j():
+    ctrl = linear_surface_controller()
+    rule = rule_for(ctrl)
+    x, u, x_next, U, failed = transitions()
+    params = ctrl.parameters_dict()
+    target = rule._target(params["critic"], params["actor"], x_next, U, failed)
+    J_next = ctrl.J(x_next, ctrl.act(x_next))
+    assert target[1].item() == COST
+    assert target[0].item() == U_NEXT[0] + GAMMA * J_next[0].item()
+    assert target[2].item() == U_NEXT[2] + GAMMA * J_next[2].item()
+    no_terminal = rule_for(ctrl, failure_cost=None)._target(
+        params["critic"], params["actor"], x_next, U, failed
+    )
+    assert no_terminal[1].item() == U_NEXT[1] + GAMMA * J_next[1].item()
+
+
+def mlp(p, z):
+    """One hidden tanh layer, written out: w2 . tanh(W1 z + b1) + b2 (for one learner)."""
+    return torch.tanh(z @ p["W1"].T + p["b1"]) @ p["w2"].T + p["b2"]
+
+
+def test_the_mlp_step_is_the_gradient_of_the_loss_written_out():
+    """The MLP critic and action model take the step of plain autograd on Eq. (15) and (17)."""
+    n = 3
+    c, a = MLPCritic(n, 2, hidden=4), MLPActor(n, 2, hidden=4)
+    c.init_parameters(2, torch.arange(n), 100, 0.5)
+    a.init_parameters(2, torch.arange(n), 200, 0.5)
+    ctrl = SelfLearningController(c, a, OutputMap(F), C0, list(DELTA)).double()
+    rule = rule_for(ctrl)
+    x, u, x_next, U, failed = transitions()
+    delta = torch.tensor(DELTA, dtype=torch.float64)
+    out = rule.update(rule.init_state(), x, u, x_next, U, failed)
+    for i in range(n):
+        pc = {k.removeprefix("net."): v[i].detach().clone().requires_grad_() for k, v in c.named_parameters()}
+        pa = {k.removeprefix("net."): v[i].detach().clone().requires_grad_() for k, v in a.named_parameters()}
+        z, z_next = (C0 * x[i, :2] + x[i, 2:]) / delta, (C0 * x_next[i, :2] + x_next[i, 2:]) / delta
+        with torch.no_grad():
+            u_next = torch.where(mlp(pa, z_next) >= 0, F, -F)
+            J_next = mlp(pc, torch.cat([z_next, u_next / F]))
+            target = COST if FAILED[i] else U_NEXT[i] + GAMMA * J_next
+        E_c = 0.5 * (mlp(pc, torch.cat([z, u[i] / F])) - target) ** 2
+        grads = dict(zip(pc, torch.autograd.grad(E_c.sum(), list(pc.values())), strict=True))
+        pc1 = {k: (v - LC * grads[k]).detach() for k, v in pc.items()}
+        v = mlp(pa, z)
+        u_st = torch.where(v >= 0, F, -F).detach() + F * torch.tanh(v) - (F * torch.tanh(v)).detach()
+        E_a = 0.5 * mlp(pc1, torch.cat([z, u_st / F])) ** 2
+        grads_a = dict(zip(pa, torch.autograd.grad(E_a.sum(), list(pa.values())), strict=True))
+        for k in pc:
+            torch.testing.assert_close(out["params"]["critic"]["net." + k][i], pc1[k], rtol=1e-12, atol=1e-14)
+            want = pa[k] - LA * grads_a[k]
+            torch.testing.assert_close(
+                out["params"]["actor"]["net." + k][i], want.detach(), rtol=1e-12, atol=1e-14
+            )
 
 
 @pytest.mark.parametrize(
@@ -29,65 +154,42 @@ def transition(n, seed=0):
 @pytest.mark.parametrize("bellman", ["semi_gradient", "residual"])
 def test_batched_update_equals_the_update_of_each_learner_alone(critic, actor, bellman):
     n = 5
-    settings = ADHDPSettings(critic_cycles=2, actor_cycles=2, bellman=bellman)
+    settings = dict(critic_cycles=2, actor_cycles=2, bellman=bellman)
     batched = controller(critic, actor, n=n)
-    alone = [batched.select(i) for i in range(n)]
-    x, u, x_next, U, failed = transition(n)
-    ADHDP(batched, settings).update(x, u, x_next, U, failed)
-    for i, one in enumerate(alone):
+    x, u, x_next, U, failed = (t.repeat(2, *[1] * (t.dim() - 1))[:n] for t in transitions())
+    rule = rule_for(batched, **settings)
+    out = rule.update(rule.init_state(), x, u, x_next, U, failed)
+    for i in range(n):
+        one = batched.select(i)
+        r1 = rule_for(one, **settings)
         s = slice(i, i + 1)
-        ADHDP(one, settings).update(x[s], u[s], x_next[s], U[s], failed[s])
-        for (name, p_b), p_1 in zip(batched.state_dict().items(), one.state_dict().values(), strict=True):
-            torch.testing.assert_close(p_b[s] if p_b.dim() and p_b.shape[0] == n else p_b, p_1, msg=name)
-
-
-def test_semi_gradient_critic_step_is_minus_lc_times_ec_times_features():
-    ctrl = controller("linear", "linear", n=2)
-    x, u, x_next, U, failed = transition(2)
-    rule = ADHDP(ctrl, ADHDPSettings(lr_critic=0.03))
-    W0 = ctrl.critic.W.detach().clone()
-    target = rule.critic_targets(x_next, U, failed)
-    with torch.no_grad():
-        phi = torch.cat([f := ctrl.critic.features(ctrl.observe(x, "s")), f * u / 10.0], -1)
-        e_c = (phi * W0).sum(-1) - target
-    rule.update(x, u, x_next, U, failed)
-    torch.testing.assert_close(ctrl.critic.W.detach(), W0 - 0.03 * e_c.unsqueeze(-1) * phi)
-
-
-def test_failed_step_targets_the_failure_cost_without_bootstrap():
-    ctrl = controller("linear", "linear", n=3)
-    x, u, x_next, U, _ = transition(3)
-    failed = torch.tensor([True, False, True])
-    target = ADHDP(ctrl, ADHDPSettings(failure_cost=20.0)).critic_targets(x_next, U, failed)
-    assert target[0] == 20.0 and target[2] == 20.0 and target[1] != 20.0
-    no_terminal = ADHDP(ctrl, ADHDPSettings(failure_cost=None)).critic_targets(x_next, U, failed)
-    assert (no_terminal != 20.0).all()
+        o1 = r1.update(r1.init_state(), x[s], u[s], x_next[s], U[s], failed[s])
+        for kind in ("critic", "actor"):
+            for name, w in o1["params"][kind].items():
+                torch.testing.assert_close(out["params"][kind][name][s], w, msg=name)
 
 
 def test_a_nan_in_one_learner_marks_it_diverged_and_leaves_the_others_untouched():
-    n = 4
-    ctrl = controller("linear", "linear", n=n)
-    ref = controller("linear", "linear", n=n)
-    x, u, x_next, U, failed = transition(n)
+    ctrl, ref = controller("linear", "linear", n=3), controller("linear", "linear", n=3)
+    x, u, x_next, U, failed = transitions()
     x_bad = x.clone()
     x_bad[1, 0] = float("nan")
-    rule = ADHDP(ctrl, ADHDPSettings())
-    W_before = ctrl.critic.W.detach().clone()
-    rule.update(x_bad, u, x_next, U, failed)
-    ADHDP(ref, ADHDPSettings()).update(x, u, x_next, U, failed)
-    assert rule.diverged.tolist() == [False, True, False, False]
-    assert torch.equal(ctrl.critic.W[1], W_before[1])  # kept, not NaN
-    assert torch.isfinite(ctrl.critic.W).all() and torch.isfinite(ctrl.actor.W).all()
-    keep = [0, 2, 3]
-    torch.testing.assert_close(ctrl.critic.W[keep], ref.critic.W[keep])
-    torch.testing.assert_close(ctrl.actor.W[keep], ref.actor.W[keep])
+    rule, ref_rule = rule_for(ctrl), rule_for(ref)
+    out = rule.update(rule.init_state(), x_bad, u, x_next, U, failed)
+    want = ref_rule.update(ref_rule.init_state(), x, u, x_next, U, failed)
+    assert out["diverged"].tolist() == [False, True, False]
+    assert torch.equal(out["params"]["critic"]["W"][1], ctrl.critic.W[1].detach())  # kept, not NaN
+    for kind in ("critic", "actor"):
+        torch.testing.assert_close(out["params"][kind]["W"][[0, 2]], want["params"][kind]["W"][[0, 2]])
 
 
 def trainer(n, seed=0, **kw):
     ctrl = controller("linear", "linear", n=n, seed=seed)
-    return Trainer(
-        CartPole(), ctrl, ADHDP(ctrl, ADHDPSettings(**kw)), seed, [0.1, 0, 0, 0], LIMITS, torch.float64
-    )
+    rule = ADHDP(
+        ctrl, CartPole(), ADHDPSettings(**kw), seed=seed, init_half_width=[0.1, 0, 0, 0], limits=LIMITS,
+        dtype=torch.float64,
+    )  # fmt: skip
+    return Trainer(rule)
 
 
 def test_a_learners_trajectory_does_not_depend_on_how_many_learners_run():
@@ -96,15 +198,19 @@ def test_a_learners_trajectory_does_not_depend_on_how_many_learners_run():
         small.learn_step()
         big.learn_step()
     torch.testing.assert_close(small.x, big.x[:3], rtol=1e-9, atol=1e-12)
-    torch.testing.assert_close(small.controller.critic.W, big.controller.critic.W[:3], rtol=1e-9, atol=1e-12)
+    W_small, W_big = small.state["params"]["critic"]["W"], big.state["params"]["critic"]["W"]
+    torch.testing.assert_close(W_small, W_big[:3], rtol=1e-9, atol=1e-12)
     assert torch.equal(small.failures, big.failures[:3])
 
 
 def test_a_failure_restarts_the_plant_from_the_initial_distribution_and_is_counted():
     t = trainer(16)
     for _ in range(300):
-        t.learn_step()
-        assert (t.x[:, 0].abs() <= math.radians(12)).all()
+        before = t.failures.clone()
+        out = t.learn_step(record=True)
+        assert torch.equal(t.failures - before, out["failed"].long())
+        restarted = t.x[out["failed"]]  # theta0 ~ U[-0.1, 0.1], the other states 0
+        assert (restarted[:, 1:] == 0).all() and (restarted[:, 0].abs() <= 0.1).all()
     assert t.failures.sum() > 0  # an untrained controller drops the pole in 6 s
 
 
@@ -113,9 +219,9 @@ def test_the_action_model_learns_on_a_failing_step_only_when_asked_to(on_failure
     t = trainer(16, actor_on_failure=on_failure)
     moved_on_failure = moved_otherwise = 0
     for _ in range(300):
-        before = t.controller.actor.W.detach().clone()
+        before = t.state["params"]["actor"]["W"]
         out = t.learn_step(record=True)
-        moved = (t.controller.actor.W.detach() != before).any(-1)
+        moved = (t.state["params"]["actor"]["W"] != before).flatten(1).any(-1)
         moved_on_failure += int((moved & out["failed"]).sum())
         moved_otherwise += int((moved & ~out["failed"]).sum())
     assert t.failures.sum() > 0 and moved_otherwise > 0
@@ -127,16 +233,18 @@ def test_learning_off_leaves_the_weights_at_their_initial_values():
     W0 = t.controller.critic.W.detach().clone()
     for _ in range(20):
         t.learn_step(learn=False)
-    assert torch.equal(t.controller.critic.W, W0)
+    assert torch.equal(t.state["params"]["critic"]["W"], W0)
 
 
-def test_same_seed_gives_bit_identical_learning():
-    a, b = trainer(5, seed=3), trainer(5, seed=3)
+def test_same_seed_gives_bit_identical_learning_and_another_seed_does_not():
+    a, b, c = trainer(5, seed=3), trainer(5, seed=3), trainer(5, seed=4)
     for _ in range(100):
         a.learn_step()
         b.learn_step()
-    assert torch.equal(a.controller.critic.W, b.controller.critic.W)
+        c.learn_step()
+    assert torch.equal(a.state["params"]["critic"]["W"], b.state["params"]["critic"]["W"])
     assert torch.equal(a.x, b.x)
+    assert not torch.equal(a.x, c.x)
 
 
 @pytest.mark.parametrize("critic", ["linear", "linear_xu", "quadratic"])
@@ -147,19 +255,24 @@ def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
     ctrl = controller(critic, "surface", n=n)
     w0 = ctrl.critic.W.detach().double().clone()
     st = ADHDPSettings(critic_rule="rls", rls_p0=p0, lr_actor=0.0, gamma=0.9, failure_cost=5.0)
-    ad = ADHDP(ctrl, st)
+    rule = ADHDP(
+        ctrl, CartPole(), st, seed=0, init_half_width=[0.1, 0, 0, 0], limits=LIMITS, dtype=torch.float64
+    )
+    state = rule.init_state()
     A = torch.eye(w0.shape[1], dtype=torch.float64).repeat(n, 1, 1) / p0
     b = w0 / p0
-    for step in range(k):
-        x, u, x_next, U, failed = (
-            t.to(torch.float32) if t.is_floating_point() else t for t in transition(n, step)
-        )
-        with torch.no_grad():
-            f = ad._phi(x, u).double()
-            fn = torch.where(failed.unsqueeze(-1), 0.0, ad._phi(x_next, ctrl.act(x_next)).double())
-            r = torch.where(failed, 5.0, U.double())
+    g = torch.Generator().manual_seed(0)
+    for _ in range(k):
+        x = 0.1 * torch.randn(n, 4, generator=g, dtype=torch.float64)
+        u = torch.where(torch.rand(n, 1, generator=g) < 0.5, -10.0, 10.0).to(torch.float64)
+        x_next = CartPole().step(x, u)
+        U = (torch.rand(n, generator=g) < 0.5).to(torch.float64)
+        failed = torch.rand(n, generator=g) < 0.3
+        f = rule._phi(x, u)
+        fn = torch.where(failed.unsqueeze(-1), 0.0, rule._phi(x_next, ctrl.act(x_next)))
+        r = torch.where(failed, 5.0, U)
         A += f.unsqueeze(-1) * (f - 0.9 * fn).unsqueeze(-2)
         b += f * r.unsqueeze(-1)
-        ad.update(x, u, x_next, U, failed)
+        state.update(rule.update(state, x, u, x_next, U, failed))
     w_lstd = torch.linalg.solve(A, b.unsqueeze(-1)).squeeze(-1)
-    torch.testing.assert_close(ctrl.critic.W.detach().double(), w_lstd, rtol=1e-3, atol=1e-3)
+    torch.testing.assert_close(state["params"]["critic"]["W"], w_lstd, rtol=1e-6, atol=1e-6)

@@ -2,19 +2,24 @@
 
 import torch
 
-from slvsc_torch.control import OutputMap, SelfLearningController, build_actor, build_critic
+import pytest
+
+from slvsc_torch.build import build_model
+from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
 from slvsc_torch.control.critic import LinearCritic, RawLinearCritic
 
 F = 10.0
 
 
-def controller(critic="linear", actor="linear", n=3, seed=0, gradient="tanh", dtype=torch.float64):
-    c = build_critic(critic, n, 2, centers=7, span=3.0, hidden=6)
-    a = build_actor(actor, n, 2, centers=7, span=3.0, hidden=6)
+def controller(critic="linear", actor="linear", n=3, seed=0, gradient="tanh", dtype=torch.float64, m=1):
+    sizes = {"dim": 2, "state_dim": 4, "n_inputs": m, "centers": 7, "span": 3.0, "hidden": 6}
+    c = build_model(CRITICS[critic], n, **sizes)
+    a = None if actor == "greedy" else build_model(ACTORS[actor], n, **sizes)
     c.init_parameters(seed, torch.arange(n), 100, 0.1)
     if a is not None:
         a.init_parameters(seed, torch.arange(n), 200, 0.1)
-    return SelfLearningController(c, a, OutputMap(F, "bang_bang", gradient), 10.0, [2.0, 24.0]).to(dtype)
+    omega = OutputMap([F, 2 * F][:m] if m <= 2 else [F] * m, "bang_bang", gradient)
+    return SelfLearningController(c, a, omega, 10.0, [2.0, 24.0]).to(dtype)
 
 
 def test_raw_linear_critic_has_the_same_minimizing_action_in_every_state():
@@ -86,3 +91,32 @@ def test_initial_weights_of_a_learner_do_not_depend_on_how_many_learners_run():
     raw = RawLinearCritic(2, 4)
     raw.init_parameters(7, torch.arange(2), 100, 0.1)
     assert raw.W.std() > 0
+
+
+@pytest.mark.parametrize("actor", sorted(ACTORS))
+def test_every_action_model_gives_one_switching_law_per_actuator(actor):
+    ctrl = controller(critic="linear", actor=actor, n=3, m=2)
+    x = 0.3 * torch.randn(3, 5, 4, dtype=torch.float64)
+    u = ctrl.act(x)
+    assert u.shape == (3, 5, 2)
+    assert set(u[..., 0].unique().tolist()) <= {-F, F} and set(u[..., 1].unique().tolist()) <= {-2 * F, 2 * F}
+
+
+@pytest.mark.parametrize("critic", sorted(CRITICS))
+def test_every_critic_sees_every_actuators_force(critic):
+    ctrl = controller(critic=critic, actor="surface", n=2, m=2)
+    x = 0.3 * torch.randn(2, 5, 4, dtype=torch.float64)
+    u = torch.full((2, 5, 2), F, dtype=torch.float64)
+    flip_second = u * torch.tensor([1.0, -1.0], dtype=torch.float64)
+    assert not torch.allclose(ctrl.J(x, u), ctrl.J(x, flip_second))
+
+
+def test_greedy_action_scores_every_vertex_of_omega():
+    ctrl = controller(critic="mlp", actor="greedy", n=2, m=2)
+    x = 0.2 * torch.randn(2, 16, 4, dtype=torch.float64)
+    vertices = [(-F, -2 * F), (-F, 2 * F), (F, -2 * F), (F, 2 * F)]
+    scores = torch.stack(
+        [ctrl.J(x, torch.tensor(v, dtype=torch.float64).expand(2, 16, 2)) for v in vertices], -1
+    )
+    best = torch.tensor(vertices, dtype=torch.float64)[scores.argmin(-1)]
+    assert torch.equal(ctrl.greedy_action(x), best)
