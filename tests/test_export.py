@@ -86,7 +86,7 @@ def test_load_exported_reads_either_format_with_its_description(checkpoint, tmp_
         export_controller(frozen, tmp_path / name, method=method, metadata={"learner": 0})
         module, meta = load_exported(tmp_path / name)
         assert torch.equal(module(states), frozen(states))
-        assert meta["learner"] == 0 and meta["force_mag"] == 10.0 and meta["dtype"] == "float32"
+        assert meta["learner"] == 0 and meta["input_limits"] == [10.0] and meta["dtype"] == "float32"
         assert meta["load"].startswith("torch.export.load" if method == "torch.export" else "torch.jit.load")
 
 

@@ -11,7 +11,7 @@ and, wherever torch alone is installed::
     force = policy(x)  # x (B, 4) -> force (B, 1) in newtons, B any batch size
 
 The program is ``torch.export.export`` of :class:`ForcePolicy` with a dynamic batch dimension, saved by
-``torch.export.save``; a description (state order, dtype, force magnitude, learner, checkpoint) rides
+``torch.export.save``; a description (state order, dtype, input limits, learner, checkpoint) rides
 along as the extra file ``slvsc_torch.json``. Where ``torch.export`` cannot capture a model, the file is
 TorchScript (``torch.jit.trace``) instead, loaded with ``torch.jit.load(path)``; ``export_controller``
 says which one it wrote.
@@ -92,8 +92,8 @@ def export_controller(
         "format": "slvsc_torch frozen controller",
         "input": f"x (B, {state_dim}): plant state (q, q'), the cart-pole's (theta, y, theta', y')",
         "dtype": str(dtype).removeprefix("torch."),
-        "output": f"force (B, {n_inputs}) in newtons",
-        "force_mag": controller.force_mag,
+        "output": f"force (B, {n_inputs}) in the plant's units (newtons for the cart-pole)",
+        "input_limits": getattr(controller.output_map, "limits", None),  # Omega = prod_i {-F_i, +F_i}
         "torch": torch.__version__,
         **(metadata or {}),
     }
