@@ -36,7 +36,7 @@ def test_reloaded_controller_gives_identical_actions(trained):
     cfg, out, _ = trained
     data = load_checkpoint(out / "checkpoints" / "last.pt")
     ctrl = build_controller(cfg, init=False)
-    ctrl.load_state_dict(data["trainer"]["controller"])
+    ctrl.load_state_dict(data["controller"])
     x = 0.2 * torch.randn(4, 50, 4)
     for i in range(cfg.learners):
         frozen = slvsc_torch.load_controller(out / "checkpoints" / "last.pt", learner=i)
@@ -57,7 +57,7 @@ def test_frozen_controller_matches_the_protocol_run_on_the_batched_models(traine
     # from load_controller drives its own plant, one state at a time, from the same episode starts
     cfg, out, _ = trained
     ctrl = build_controller(cfg, init=False)
-    ctrl.load_state_dict(load_checkpoint(out / "checkpoints" / "last.pt")["trainer"]["controller"])
+    ctrl.load_state_dict(load_checkpoint(out / "checkpoints" / "last.pt")["controller"])
     protocol = run_evaluation(cfg, build_plant(cfg), ctrl, record=True)
     plant, e = build_plant(cfg), cfg.eval
     limits = torch.tensor(limits_of(cfg))
@@ -86,7 +86,7 @@ def test_frozen_controller_matches_the_protocol_run_on_the_batched_models(traine
 
 def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypatch):
     path = tmp_path / "last.pt"
-    save_checkpoint(path, {"config": {}, "trainer": {"w": torch.ones(3)}})
+    save_checkpoint(path, {"config": {}, "trainer": {}, "controller": {"w": torch.ones(3)}})
 
     def crash(obj, f, *a, **k):
         f.write(b"partial")
@@ -94,9 +94,9 @@ def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypa
 
     monkeypatch.setattr(ckpt.torch, "save", crash)
     with pytest.raises(OSError):
-        save_checkpoint(path, {"config": {}, "trainer": {"w": torch.zeros(3)}})
+        save_checkpoint(path, {"config": {}, "trainer": {}, "controller": {"w": torch.zeros(3)}})
     monkeypatch.undo()
-    assert torch.equal(load_checkpoint(path)["trainer"]["w"], torch.ones(3))
+    assert torch.equal(load_checkpoint(path)["controller"]["w"], torch.ones(3))
     assert [p.name for p in tmp_path.iterdir()] == ["last.pt"]  # no temporary file left behind
 
 

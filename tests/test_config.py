@@ -96,7 +96,6 @@ BAD = [
     ("actor.loss", "huber", "actor.loss"),
     ("actor.explore", 1.5, "actor.explore"),
     ("threads", 0, "threads"),
-    ("engine", "jax", "engine"),
 ]
 
 

@@ -70,8 +70,8 @@ def resume_and_compare(tmp_path, ckpt):
     run_script("train.py", f"resume={ckpt}", f"hydra.run.dir={out}")
     ref, ref_metrics = reference(tmp_path)
     got = load_checkpoint(out / "checkpoints" / "last.pt")
-    for key, value in ref["trainer"]["controller"].items():
-        assert torch.equal(value, got["trainer"]["controller"][key]), key
+    for key, value in ref["controller"].items():
+        assert torch.equal(value, got["controller"][key]), key
     assert torch.equal(ref["trainer"]["x"], got["trainer"]["x"])
     metrics = json.loads((out / "metrics.json").read_text())
     for key in ("success_rate", "failures_mean", "final_abs_theta_max", "learn_steps", "diverged"):
@@ -98,7 +98,9 @@ def test_a_non_finite_plant_state_is_a_failure_that_restarts_the_trial_and_spare
     t.learn_step()
     assert t.failures.tolist() == [0, 1, 0]
     assert torch.isfinite(t.x).all()
-    assert torch.isfinite(t.controller.critic.W).all() and not t.adhdp.diverged.any()
+    ctrl = t.write_back()  # the learned weights, as the checkpoint and the evaluation see them
+    assert torch.isfinite(ctrl.critic.W).all() and torch.isfinite(ctrl.actor.W).all()
+    assert not t.diverged.any()
 
 
 @pytest.mark.parametrize(("lr_critic", "diverging"), [(0.03, "none"), (1e3, "all")])
@@ -108,7 +110,7 @@ def test_diverged_learners_are_counted_in_metrics_and_keep_finite_weights(tmp_pa
     metrics = train(cfg, tmp_path)
     assert metrics["diverged"] == {"none": 0, "all": cfg.learners}[diverging]
     assert json.loads((tmp_path / "metrics.json").read_text())["diverged"] == metrics["diverged"]
-    weights = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["trainer"]["controller"]
+    weights = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["controller"]
     assert all(torch.isfinite(w).all() for w in weights.values())  # the guard keeps the last finite ones
     assert 0.0 <= metrics["success_rate"] <= 1.0  # the evaluation still runs on the kept weights
 
