@@ -36,19 +36,28 @@ def test_yaml_defaults_agree_with_the_schema_defaults():
     assert validate(composed()) == Config()
 
 
-@pytest.mark.parametrize(
-    "overrides",
-    [
-        ["critic=mlp", "actor=mlp"],
-        ["critic=raw", "actor=raw"],
-        ["actor=greedy"],
-        ["+experiment=paper"],
-        ["learners=256", "gamma=0.9", "critic=mlp"],
+GROUPS = [
+    (["critic=mlp", "actor=mlp"], {"critic.name": "mlp", "actor.name": "mlp"}),
+    (["critic=raw", "actor=raw"], {"critic.name": "raw", "actor.name": "raw"}),
+    (["actor=greedy"], {"actor.name": "greedy", "critic.name": "linear"}),
+    (["+experiment=paper"], {"critic.name": "raw", "surface.delta": [2.0, 24.0], "failure.cost": 20.0}),
+    (["learners=256", "gamma=0.9", "critic=mlp"], {"learners": 256, "gamma": 0.9, "critic.name": "mlp"}),
+    (
         ["plant.equations=florian", "plant.integrator=rk4", "plant.substeps=4"],
-    ],
-)
-def test_config_groups_compose_and_validate(overrides):
-    validate(composed(overrides))
+        {"plant.equations": "florian", "plant.integrator": "rk4", "plant.substeps": 4},
+    ),
+]
+
+
+@pytest.mark.parametrize(("overrides", "expected"), GROUPS, ids=[" ".join(o) for o, _ in GROUPS])
+def test_config_groups_compose_and_validate(overrides, expected):
+    cfg = validate(composed(overrides))
+    assert isinstance(cfg, Config) and cfg != Config()
+    for dotted, value in expected.items():
+        node = cfg
+        for part in dotted.split("."):
+            node = getattr(node, part)
+        assert node == value, dotted
 
 
 def test_paper_experiment_selects_the_literal_models():
@@ -84,6 +93,8 @@ BAD = [
     ("device", "tpu", "device"),
     ("eval.episodes", 0, "eval.episodes"),
     ("eval.settle_s", 60.0, "eval.settle_s"),
+    ("eval.theta_band", 0.0, "eval.theta_band"),
+    ("eval.theta_band", -0.1, "eval.theta_band"),
     ("failure.limits", [0.2, 2.4], "failure.limits"),
     ("init.half_width", [0.1, 0.0, 0.0, -1.0], "init.half_width[3]"),
     ("learners", "many", "learners"),

@@ -17,11 +17,13 @@ from slvsc_torch.envs import ENV_ID, CartPoleEnv  # noqa: E402
 from slvsc_torch.plants import THETA_LIMIT, Y_LIMIT, CartPole  # noqa: E402
 
 
-def test_env_checker_passes():
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        check_env(CartPoleEnv(), skip_render_check=True)
-        check_env(CartPoleEnv(equations="florian", integrator="rk4"), skip_render_check=True)
+def test_env_checker_passes_without_a_warning():
+    # check_env raises on a broken API and warns on a doubtful one; neither may happen
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for env in (CartPoleEnv(), CartPoleEnv(equations="florian", integrator="rk4")):
+            assert check_env(env, skip_render_check=True) is None
+    assert [f"{w.category.__name__}: {w.message}" for w in caught] == []
 
 
 def test_registered_id_has_cartpole_v1_time_limit():
