@@ -46,9 +46,9 @@ def from_checkpoint(path: str) -> None:
     if cfg.actor.name != "surface":
         raise CheckpointError(f"checkpoint={path!r} has actor.name={cfg.actor.name!r}; this needs 'surface'")
     ctrl = build_controller(cfg, init=False)
-    ctrl.load_state_dict(data["trainer"]["controller"])
+    ctrl.load_state_dict(data["controller"])
     r = run_evaluation(cfg, build_plant(cfg), ctrl)
-    W = ctrl.actor.W.detach()
+    W = ctrl.actor.W.detach()[:, 0]  # the one actuator's switching law
     ratio = W[:, 1] / W[:, 0]
     right = (W[:, 0] > 0) & (ratio > 0)
     print("| cart-loop sign (w1 > 0 and w2/w1 > 0) | learners | success |\n|---|---|---|")
@@ -74,7 +74,7 @@ def learning(overrides: list[str]) -> None:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from slvsc_torch.learning.fused import fast_trainer
+    from slvsc_torch.runner import use_compile
 
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config()), OmegaConf.from_dotlist(overrides))
@@ -84,9 +84,10 @@ def learning(overrides: list[str]) -> None:
     if cfg.actor.name != "surface":
         raise ConfigError(f"actor.name={cfg.actor.name!r} is not allowed here; this needs 'surface'")
     plant, ctrl = build_plant(cfg), build_controller(cfg)
-    trainer = fast_trainer(build_trainer(cfg, plant, ctrl))
+    n_steps = int(round(cfg.learn_s / plant.tau))
+    trainer = build_trainer(cfg, plant, ctrl, compile=use_compile(cfg, cfg.learners * n_steps))
     scale = float(cfg.surface.delta[0] / cfg.surface.delta[1])
-    n_steps, early = int(round(cfg.learn_s / plant.tau)), int(round(2.0 / plant.tau))
+    early = int(round(2.0 / plant.tau))
     cost_steps = torch.zeros(cfg.learners)
     late_cost = torch.zeros(cfg.learners)
     a_early = None
@@ -97,11 +98,11 @@ def learning(overrides: list[str]) -> None:
         if k >= early:
             late_cost += costly
         if k + 1 == early:
-            W = trainer.controller.actor.W.detach()
+            W = trainer.state["params"]["actor"]["W"][:, 0]
             a_early = W[:, 1] / W[:, 0] * scale
-    trainer = trainer.sync() if hasattr(trainer, "sync") else trainer
+    trainer.write_back()
     r = run_evaluation(cfg, plant, ctrl)
-    W = ctrl.actor.W.detach()
+    W = ctrl.actor.W.detach()[:, 0]
     a = W[:, 1] / W[:, 0] * scale
     moved = (a - a_early).abs() if a_early is not None else torch.full_like(a, float("nan"))
     print(

@@ -117,7 +117,7 @@ def test_diagnose_refuses_a_missing_checkpoint_in_one_line(tmp_path):
         (["surface.delta=[1.0]"], "surface.delta=[1.0] is not allowed"),
         (["plant.integrator=leapfrog"], "plant.integrator='leapfrog' is not known"),
         (["resume=/nonexistent/last.pt"], "does not exist"),
-        (["critic.rule=rls"], "engine='fused' is not allowed with this config"),
+        (["compile=sometimes"], "compile='sometimes' is not known"),
     ],
 )
 def test_bad_input_to_train_is_one_line_and_a_nonzero_exit(args, phrase, tmp_path):
@@ -152,11 +152,10 @@ def test_a_two_job_multirun_writes_one_metrics_file_per_job(tmp_path):
     "options",
     [
         {},
-        {"engine": "autograd"},
-        {"critic.rule": "rls", "actor.name": "surface", "actor.explore": 0.1, "engine": "autograd"},
-        {"critic.replay": 30, "critic.replay_batch": 4, "engine": "autograd"},
+        {"critic.rule": "rls", "actor.name": "surface", "actor.explore": 0.1},
+        {"critic.replay": 30, "critic.replay_batch": 4},
     ],
-    ids=["sgd", "autograd", "rls", "replay"],
+    ids=["sgd", "rls", "replay"],
 )
 def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupted_run_ends(tmp_path, options):
     full = small_config(learn_s=0.8, **options)
@@ -165,14 +164,21 @@ def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupte
     train(half, tmp_path / "half")
     resumed = small_config(learn_s=0.8, resume=str(tmp_path / "half" / "checkpoints" / "last.pt"), **options)
     m_resumed = train(resumed, tmp_path / "resumed")
-    a = load_checkpoint(tmp_path / "full" / "checkpoints" / "last.pt")["trainer"]
-    b = load_checkpoint(tmp_path / "resumed" / "checkpoints" / "last.pt")["trainer"]
+    a = load_checkpoint(tmp_path / "full" / "checkpoints" / "last.pt")
+    b = load_checkpoint(tmp_path / "resumed" / "checkpoints" / "last.pt")
     for key, value in a["controller"].items():
         assert torch.equal(value, b["controller"][key]), key
-    assert torch.equal(a["x"], b["x"]) and torch.equal(a["failures"], b["failures"])
+    flat_a, flat_b = _flatten(a["trainer"]), _flatten(b["trainer"])  # weights, states, counters, memory
+    assert flat_a.keys() == flat_b.keys()
+    for key, value in flat_a.items():
+        assert torch.equal(value, flat_b[key]), key
     m_full = json.loads((tmp_path / "full" / "metrics.json").read_text())
     for key in ("success_rate", "final_abs_theta_max", "failures_mean", "learn_steps"):
         assert m_full[key] == m_resumed[key]
-    for key, value in a["adhdp"].items():
-        if isinstance(value, torch.Tensor):
-            assert torch.equal(value, b["adhdp"][key]), key
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
+    return out
