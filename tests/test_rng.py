@@ -142,3 +142,45 @@ def test_a_learners_draws_do_not_depend_on_the_learners_beside_it():
         3, torch.arange(9).view(9, 1), torch.arange(4), [0.1, 0.2, 0.3, 0.4], rng.STREAM_INIT, torch.float32
     )
     assert alone.shape == (1, 4, 4) and torch.equal(alone[0], batch[5])
+
+
+def test_hash_uint32_takes_learner_and_counter_ids_of_any_integer_dtype():
+    learners, counters = torch.arange(-3, 6), torch.tensor([-1, 0, 7, 2**31 - 1])
+    want = rng.hash_uint32(9, learners.view(-1, 1), counters.view(1, -1), rng.STREAM_EVAL)
+    got = rng.hash_uint32(9, learners.int().view(-1, 1), counters.int().view(1, -1), rng.STREAM_EVAL)
+    assert got.dtype == torch.int64 and torch.equal(got, want)
+
+
+def test_draws_come_in_the_dtype_asked_for_float32_by_default():
+    ids, counter = torch.arange(3), torch.tensor(11)
+    assert rng.uniform(7, ids, counter, rng.STREAM_INIT).dtype == torch.float32
+    assert rng.normal(7, ids, counter, rng.STREAM_CRITIC_INIT).dtype == torch.float32
+    assert rng.normal(7, ids, counter, rng.STREAM_CRITIC_INIT, torch.float64).dtype == torch.float64
+    x = rng.random_states(7, ids.view(3, 1), counter.view(1, 1), [0.1, 0.0], rng.STREAM_EVAL, torch.float64)
+    assert x.dtype == torch.float64
+
+
+@pytest.mark.gpu
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+def test_draws_on_cuda_equal_the_pinned_cpu_draws():
+    ids, counter = torch.arange(3, device="cuda"), torch.tensor(11, device="cuda")
+    h = rng.hash_uint32(0, torch.tensor(0, device="cuda"), torch.tensor(0, device="cuda"), 1)
+    assert h.device.type == "cuda" and int(h) == HASHES[0][1]
+    assert rng.uniform(7, ids, counter, rng.STREAM_INIT).cpu().tolist() == [
+        0.7593032717704773,
+        0.7810593247413635,
+        0.9649901390075684,
+    ]
+    half_width = [0.1, 2.4, 0.0, 0.05]
+    cpu = rng.random_states(
+        7, torch.arange(2).view(2, 1), torch.arange(2).view(1, 2), half_width, 2, torch.float32
+    )
+    gpu = rng.random_states(
+        7,
+        torch.arange(2, device="cuda").view(2, 1),
+        torch.arange(2, device="cuda").view(1, 2),
+        half_width,
+        2,
+        torch.float32,
+    )
+    assert gpu.device.type == "cuda" and torch.equal(gpu.cpu(), cpu)
