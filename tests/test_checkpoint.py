@@ -6,12 +6,10 @@ import pytest
 import torch
 
 import slvsc_torch
-from slvsc_torch.build import build_controller, build_plant, limits_of, run_evaluation
+from slvsc_torch.build import build_controller, build_plant, run_evaluation
 from slvsc_torch.config import validate
 from slvsc_torch.io import checkpoint as ckpt
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from slvsc_torch.plants.base import out_of_bounds
-from slvsc_torch.rng import STREAM_EVAL, random_states
 from slvsc_torch.runner import evaluate_checkpoint, train
 from tests.conftest import small_config
 
@@ -52,36 +50,31 @@ def test_reloaded_checkpoint_gives_identical_metrics(trained):
     assert json.loads((out / "metrics.json").read_text())["success_rate"] == metrics["success_rate"]
 
 
+class FrozenLearners:
+    """The protocol's controller interface over one ``FrozenController`` per learner, called one by one."""
+
+    def __init__(self, frozen: list, delta: torch.Tensor) -> None:
+        self.frozen, self.delta, self.n_learners = frozen, delta, len(frozen)
+
+    def act(self, x: torch.Tensor) -> torch.Tensor:  # (N, E, 2n) -> (N, E, 1)
+        return torch.stack([f(xi) for f, xi in zip(self.frozen, x, strict=True)])
+
+
 def test_frozen_controller_matches_the_protocol_run_on_the_batched_models(trained):
-    # the protocol runs all learners' batched models at once; here each learner's FrozenController
-    # from load_controller drives its own plant, one state at a time, from the same episode starts
+    # the protocol on all learners' batched models at once, and again with each learner's
+    # FrozenController from load_controller acting on its own learner's states only
     cfg, out, _ = trained
+    path = out / "checkpoints" / "last.pt"
     ctrl = build_controller(cfg, init=False)
-    ctrl.load_state_dict(load_checkpoint(out / "checkpoints" / "last.pt")["controller"])
-    protocol = run_evaluation(cfg, build_plant(cfg), ctrl, record=True)
-    plant, e = build_plant(cfg), cfg.eval
-    limits = torch.tensor(limits_of(cfg))
-    steps, settle = round(e.episode_s / cfg.plant.tau), round(e.settle_s / cfg.plant.tau)
-    for i in range(cfg.learners):
-        frozen = slvsc_torch.load_controller(out / "checkpoints" / "last.pt", learner=i)
-        max_theta = 0.0  # largest |theta| for k >= settle over the learner's episodes
-        for j in range(e.episodes):
-            x = random_states(
-                cfg.seed, torch.tensor(i), torch.tensor(j), cfg.init.half_width, STREAM_EVAL, torch.float32
-            )
-            trajectory, failed = [x], False
-            for k in range(1, steps + 1):
-                if not failed:  # a failed episode stops where it failed
-                    x = plant.step(x, frozen(x))
-                    failed = bool(out_of_bounds(x, limits))
-                if k >= settle:
-                    max_theta = max(max_theta, abs(float(x[0])))
-                trajectory.append(x)
-            assert failed == bool(protocol.failed[i, j]), (i, j)
-            if (i, j) == (0, 0):
-                assert torch.equal(torch.stack(trajectory), protocol.trajectory)
-        assert max_theta == float(protocol.max_abs_theta[i]), i
-    assert protocol.failed.any() and not protocol.failed.all()  # both outcomes are compared
+    ctrl.load_state_dict(load_checkpoint(path)["controller"])
+    batched = run_evaluation(cfg, build_plant(cfg), ctrl, record=True)
+    frozen = [slvsc_torch.load_controller(path, learner=i) for i in range(cfg.learners)]
+    one_by_one = run_evaluation(cfg, build_plant(cfg), FrozenLearners(frozen, ctrl.delta), record=True)
+    assert torch.equal(one_by_one.success, batched.success)
+    assert torch.equal(one_by_one.failed, batched.failed)
+    assert torch.equal(one_by_one.max_abs_theta, batched.max_abs_theta)
+    assert torch.equal(one_by_one.trajectory, batched.trajectory)
+    assert batched.failed.any() and not batched.failed.all()  # both outcomes are compared
 
 
 def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypatch):
