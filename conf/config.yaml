@@ -3,51 +3,15 @@
 # model (u = F sign(Wa . s/delta)), cart band delta2 = 12 instead of 24, failure cost 10, 5% action
 # flips during learning, no action-model update on a failing step.
 # `+experiment=paper` reads Section 5.2 literally.
+# `slvsc_defaults` is every field of the schema in slvsc_torch/config.py at its default (registered in
+# Hydra's ConfigStore when slvsc_torch.config is imported); the groups below add the plant and models.
 # Every field is validated by slvsc_torch/config.py before any work starts.
 defaults:
+  - slvsc_defaults
   - plant: cartpole
   - critic: linear
   - actor: surface
   - _self_
-
-seed: 0
-learners: 1000
-device: cpu
-dtype: float32
-threads: 1
-gamma: 0.95
-learn_s: 30.0
-learning: true
-lr_critic: 0.03
-lr_actor: 0.03
-resume: null
-compile: auto       # torch.compile the steps: auto (long runs) | always | never
-
-surface:
-  c0: 10.0          # the paper's k
-  delta: [2.0, 12.0]   # paper: [2, 24]; see docs/results.md
-
-failure:
-  limits: [0.20943951023931956, 2.4, null, null]   # 12 deg, 2.4 m (Barto et al. 1983)
-  cost: 10.0        # Bellman target of a failed step (the paper is silent)
-
-init:
-  half_width: [0.1, 0.0, 0.0, 0.0]   # theta0 ~ U[-0.1, 0.1] rad, other states 0
-
-eval:
-  episodes: 10
-  episode_s: 60.0
-  settle_s: 10.0
-  theta_band: 0.1
-  half_width: null    # same as init
-
-log:
-  every_steps: 10
-  tensorboard: true
-  progress: true
-
-checkpoint:
-  every_s: 10.0
 
 hydra:
   run:

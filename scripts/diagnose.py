@@ -35,7 +35,7 @@ def fixed(learners: int, seed: int) -> None:
     plant = build_plant(cfg)
     print("| a | success | episodes failed |\n|---|---|---|")
     for a in (-0.1, -0.01, 0.0, 0.005, 0.01, 0.05, 0.1, 0.3, 0.4, 0.5, 1.0):
-        law = FixedLaw(learners, a, cfg.surface.c0, cfg.surface.delta, cfg.plant.force_mag)
+        law = FixedLaw(learners, a, cfg.surface.c0, cfg.surface.delta, plant.input_limits[0])
         r = run_evaluation(cfg, plant, law)
         print(f"| {a} | {r.success.float().mean():.3f} | {r.failed.float().mean():.3f} |")
 
@@ -43,11 +43,14 @@ def fixed(learners: int, seed: int) -> None:
 def from_checkpoint(path: str) -> None:
     data = load_checkpoint(path)
     cfg = validate(data["config"])
-    if cfg.actor.name != "surface":
-        raise CheckpointError(f"checkpoint={path!r} has actor.name={cfg.actor.name!r}; this needs 'surface'")
-    ctrl = build_controller(cfg, init=False)
+    if not _surface(cfg):
+        raise CheckpointError(
+            f"checkpoint={path!r} has actor.model={cfg.actor.model!r}; this needs SurfaceActor"
+        )
+    plant = build_plant(cfg)
+    ctrl = build_controller(cfg, plant, init=False)
     ctrl.load_state_dict(data["controller"])
-    r = run_evaluation(cfg, build_plant(cfg), ctrl)
+    r = run_evaluation(cfg, plant, ctrl)
     W = ctrl.actor.W.detach()[:, 0]  # the one actuator's switching law
     ratio = W[:, 1] / W[:, 0]
     right = (W[:, 0] > 0) & (ratio > 0)
@@ -81,9 +84,10 @@ def learning(overrides: list[str]) -> None:
     except (OmegaConfBaseException, ValueError) as exc:
         raise ConfigError(f"overrides {overrides!r} are not valid: {str(exc).splitlines()[0]}") from None
     cfg = validate(OmegaConf.to_container(merged))
-    if cfg.actor.name != "surface":
-        raise ConfigError(f"actor.name={cfg.actor.name!r} is not allowed here; this needs 'surface'")
-    plant, ctrl = build_plant(cfg), build_controller(cfg)
+    if not _surface(cfg):
+        raise ConfigError(f"actor.model={cfg.actor.model!r} is not allowed here; this needs SurfaceActor")
+    plant = build_plant(cfg)
+    ctrl = build_controller(cfg, plant)
     n_steps = int(round(cfg.learn_s / plant.tau))
     trainer = build_trainer(cfg, plant, ctrl, compile=use_compile(cfg, cfg.learners * n_steps))
     scale = float(cfg.surface.delta[0] / cfg.surface.delta[1])
@@ -124,6 +128,10 @@ def learning(overrides: list[str]) -> None:
             f"| {cost_steps[m].median():.0f} | {int((late_cost[m] == 0).sum())} | {moved[m].median():.3f} |"
         )
     print(f"\nsuccess {r.success.float().mean():.3f} over {cfg.learners} learners, seed {cfg.seed}")
+
+
+def _surface(cfg) -> bool:
+    return cfg.actor.model is not None and cfg.actor.model["_target_"].endswith(".SurfaceActor")
 
 
 def _rate(success: torch.Tensor, mask: torch.Tensor) -> str:

@@ -1,21 +1,20 @@
-"""From a validated ``Config`` to plant, controller, learning rule and trainer."""
+"""From a validated ``Config`` to plant, controller, learning rule and trainer; and back from a
+checkpoint's description of its controller to a frozen controller, without the run's config."""
 
 from __future__ import annotations
 
-import inspect
 from pathlib import Path
 
 import torch
 
-from slvsc_torch.config import Config, validate
-from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
+from slvsc_torch.config import Config, build_target
+from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.evaluation.protocol import EvalResult, evaluate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
-from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings, limits_tensor
+from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
 from slvsc_torch.learning.trainer import Trainer
-from slvsc_torch.plants import PLANTS
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_CRITIC_INIT
 
@@ -25,43 +24,30 @@ def dtype_of(cfg: Config) -> torch.dtype:
 
 
 def build_plant(cfg: Config) -> EulerLagrangePlant:
-    p = cfg.plant
-    kwargs = {k: v for k, v in vars(p).items() if k != "name"}
-    return PLANTS[p.name](**kwargs)
+    """The plant of ``cfg.plant`` (a ``_target_`` entry), built with ``hydra.utils.instantiate``."""
+    return build_target("plant", cfg.plant)
 
 
-def build_model(cls: type[LearnerModule], n_learners: int, **available) -> LearnerModule:
-    """``cls(n_learners, ...)`` with the constructor arguments it names, taken from ``available``.
+def build_controller(
+    cfg: Config, plant: EulerLagrangePlant | None = None, n_learners: int | None = None, init: bool = True
+) -> SelfLearningController:
+    """Critic and action model for ``n_learners`` (default ``cfg.learners``), weights drawn per learner.
 
-    ``available`` holds the plant's sizes (``dim`` = n, ``state_dim`` = 2n, ``n_inputs`` = m) and the
-    config group's fields (``centers``, ``span``, ``hidden``); a constructor takes what it needs.
+    The models' sizes (coordinates, states, actuators) and Omega's limits come from the plant's spec.
     """
-    names = list(inspect.signature(cls).parameters)[1:]
-    return cls(n_learners, **{k: available[k] for k in names if k in available})
-
-
-def build_controller(cfg: Config, n_learners: int | None = None, init: bool = True) -> SelfLearningController:
-    """Critic and action model for ``n_learners`` (default ``cfg.learners``), weights drawn per learner."""
+    plant = build_plant(cfg) if plant is None else plant
     n = cfg.learners if n_learners is None else n_learners
-    n_coords = PLANTS[cfg.plant.name].n_coords
-    sizes = {"dim": n_coords, "state_dim": 2 * n_coords, "n_inputs": 1}
     c, a = cfg.critic, cfg.actor
-    critic = build_model(CRITICS[c.name], n, **sizes, centers=c.centers, span=c.span, hidden=c.hidden)
-    actor = None
-    if a.name != "greedy":
-        actor = build_model(ACTORS[a.name], n, **sizes, centers=a.centers, span=a.span, hidden=a.hidden)
+    critic = build_target("critic.model", c.model, plant, n)
+    actor = None if a.model is None else build_target("actor.model", a.model, plant, n)
     ids = torch.arange(n)
     if init:
         critic.init_parameters(cfg.seed, ids, STREAM_CRITIC_INIT, c.init_std)
         if actor is not None:
             actor.init_parameters(cfg.seed, ids, STREAM_ACTOR_INIT, a.init_std)
-    output_map = OutputMap(cfg.plant.force_mag, a.output, a.gradient)
+    output_map = OutputMap(list(plant.input_limits), a.output, a.gradient)
     ctrl = SelfLearningController(critic, actor, output_map, cfg.surface.c0, cfg.surface.delta)
     return ctrl.to(device=cfg.device, dtype=dtype_of(cfg))
-
-
-def limits_of(cfg: Config) -> list[float]:
-    return limits_tensor(cfg.failure.limits)
 
 
 def settings_of(cfg: Config) -> ADHDPSettings:
@@ -88,15 +74,7 @@ def settings_of(cfg: Config) -> ADHDPSettings:
 def build_trainer(
     cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController, compile: bool = False
 ) -> Trainer:
-    rule = ADHDP(
-        controller,
-        plant,
-        settings_of(cfg),
-        seed=cfg.seed,
-        init_half_width=cfg.init.half_width,
-        limits=limits_of(cfg),
-        dtype=dtype_of(cfg),
-    )
+    rule = ADHDP(controller, plant, settings_of(cfg), seed=cfg.seed, dtype=dtype_of(cfg))
     return Trainer(rule, compile=compile)
 
 
@@ -116,28 +94,64 @@ def run_evaluation(
         episodes=e.episodes,
         episode_s=e.episode_s,
         settle_s=e.settle_s,
-        theta_band=e.theta_band,
-        init_half_width=cfg.init.half_width if e.half_width is None else e.half_width,
-        limits=limits_of(cfg),
+        init_half_width=e.half_width,
         seed=cfg.seed,
         dtype=dtype_of(cfg),
         start=start,
         record=record,
+        compile=compile,
     )
 
 
+# --- checkpoints that describe their controller ------------------------------------------------
+def _entry(module: LearnerModule) -> dict:
+    cls = type(module)
+    return {"_target_": f"{cls.__module__}.{cls.__qualname__}", **module.hparams}
+
+
+def describe(controller: SelfLearningController) -> dict:
+    """The controller as plain data: model classes and constructor arguments (as Stable-Baselines3
+    saves a policy), the output map and the surface; with the weights, all ``load_controller`` needs."""
+    om = controller.output_map
+    return {
+        "n_learners": controller.n_learners,
+        "critic": _entry(controller.critic),
+        "actor": None if controller.actor is None else _entry(controller.actor),
+        "output_map": {"force_mag": list(om.limits), "output": om.output, "gradient": om.gradient},
+        "c0": controller.c0,
+        "delta": controller.delta.tolist(),
+    }
+
+
+def controller_from(description: dict, weights: dict, device: str = "cpu") -> SelfLearningController:
+    """A controller rebuilt from ``describe``'s output and its ``state_dict``."""
+    from hydra.utils import instantiate
+
+    n = description["n_learners"]
+    critic = instantiate(description["critic"], n)
+    actor = None if description["actor"] is None else instantiate(description["actor"], n)
+    ctrl = SelfLearningController(
+        critic, actor, OutputMap(**description["output_map"]), description["c0"], description["delta"]
+    )
+    ctrl.load_state_dict(weights)
+    return ctrl.to(device=device, dtype=weights["delta"].dtype)
+
+
 def load_controller(path: str | Path, learner: int = 0, device: str = "cpu") -> FrozenController:
-    """Learner ``learner``'s frozen controller from a checkpoint: a callable ``x (..., 2n) -> a (..., m)``."""
-    data = load_checkpoint(path)
-    cfg = validate(data["config"])
-    if not 0 <= learner < cfg.learners:
+    """Learner ``learner``'s frozen controller from a checkpoint: a callable ``x (..., 2n) -> a (..., m)``.
+
+    Needs only the checkpoint (its ``models`` entry describes the controller); loads with
+    ``torch.load(weights_only=True)``.
+    """
+    data = load_checkpoint(path, require=("controller", "models"))
+    desc = data["models"]
+    if not 0 <= learner < desc["n_learners"]:
         raise ValueError(
-            f"learner={learner!r} is not allowed; this checkpoint has learners 0..{cfg.learners - 1}"
+            f"learner={learner!r} is not allowed; this checkpoint has learners 0..{desc['n_learners'] - 1}"
         )
-    cfg.device = device
-    ctrl = build_controller(cfg, init=False)
     try:
-        ctrl.load_state_dict(data["controller"])
-    except (RuntimeError, KeyError) as exc:
-        raise CheckpointError(f"checkpoint={str(path)!r} does not match its own config: {exc}") from None
+        ctrl = controller_from(desc, data["controller"], device)
+    except Exception as exc:
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise CheckpointError(f"checkpoint={str(path)!r} cannot rebuild its controller: {reason}") from None
     return FrozenController(ctrl.select(learner))

@@ -1,61 +1,54 @@
 """Dataclass schemas for the Hydra configs under ``conf/``, validated before any work starts.
 
-``validate(dict)`` turns a composed config into a ``Config``: unknown fields, wrong types and values
-out of range raise ``ConfigError`` with one line naming the field, the value and what is allowed.
+The schemas are registered in Hydra's ConfigStore (``register_configs``, group ``schema``).
+``validate(dict)`` merges a composed config onto them with OmegaConf, which does the type checking and
+the rejection of unknown keys; the range rules below (``check``) do the rest. Every mistake raises
+``ConfigError`` with one line naming the field, the value and what is allowed.
+
+Plants, critics and action models are ``_target_`` entries (``plant``, ``critic.model``,
+``actor.model``) built with ``hydra.utils.instantiate``, so that any class plugs in, the project's or
+a user's: a plant is a subclass of ``slvsc_torch.plants.EulerLagrangePlant``, a model a
+``slvsc_torch.control.batched.LearnerModule`` whose first constructor argument is the number of
+learners. The sizes a model may ask for by name (``dim`` = n coordinates, ``state_dim`` = 2n,
+``n_inputs`` = m actuators) come from the plant.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import importlib
+import inspect
 import math
-import types
-import typing
+import re
 from dataclasses import dataclass, field
 from typing import Any
 
-from slvsc_torch.control.actor import ACTORS
-from slvsc_torch.control.critic import CRITICS
+from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
 from slvsc_torch.control.omega import GRADIENTS, OUTPUTS
 from slvsc_torch.learning.adhdp import ACTOR_LOSSES, BELLMAN, CRITIC_RULES
-from slvsc_torch.plants import INTEGRATORS, PLANTS
-from slvsc_torch.plants.cartpole import EQUATIONS
 
 DEVICES = ("cpu", "cuda")
-LINEAR_CRITICS = ("linear", "linear_xu", "quadratic")  # linear in one weight tensor: RLS-TD applies
 DTYPES = ("float32", "float64")
 # whether the learning and evaluation steps run through torch.compile: "auto" compiles when the run is
 # long enough to repay the compile (slvsc_torch.runner.COMPILE_MIN_LEARNER_STEPS), "always", "never"
 COMPILE = ("auto", "always", "never")
+# the entries built by hydra.utils.instantiate, and the base class each must derive from
+TARGETS = {
+    "plant": "slvsc_torch.plants.base.EulerLagrangePlant",
+    "critic.model": "slvsc_torch.control.batched.LearnerModule",
+    "actor.model": "slvsc_torch.control.batched.LearnerModule",
+}
 
 
 class ConfigError(ValueError):
     """A config value that is not allowed; the message is one line for the user."""
 
 
-@dataclass
-class PlantConfig:
-    name: str = "cartpole"  # plant, one of slvsc_torch.plants.PLANTS
-    equations: str = "barto"  # "barto" (correct), "printed" (paper's Eq. 19 as printed) or "florian"
-    integrator: str = "euler"  # "euler", "semi_implicit" or "rk4"
-    substeps: int = 1  # integrator steps per sampling period
-    tau: float = 0.02  # sampling period of Eq. (7c), s
-    g: float = 9.8  # gravity, m/s^2
-    m_c: float = 1.0  # cart mass, kg
-    m: float = 0.1  # pole mass, kg
-    l: float = 0.5  # half pole length, m
-    mu_c: float = 0.0005  # cart-on-track friction coefficient
-    mu_p: float = 0.000002  # pole-on-cart friction coefficient
-    force_mag: float = 10.0  # bang-bang force magnitude |F|, N (Section 5.2)
-
-    def check(self) -> None:
-        _one_of("plant.name", self.name, PLANTS)
-        _one_of("plant.equations", self.equations, EQUATIONS)
-        _one_of("plant.integrator", self.integrator, INTEGRATORS)
-        _at_least("plant.substeps", self.substeps, 1)
-        for name in ("tau", "g", "m_c", "m", "l", "force_mag"):
-            _positive(f"plant.{name}", getattr(self, name))
-        for name in ("mu_c", "mu_p"):
-            _non_negative(f"plant.{name}", getattr(self, name))
+def _target(cls: str, **kwargs) -> Any:
+    return field(default_factory=lambda: {"_target_": cls, **kwargs})
 
 
 @dataclass
@@ -64,17 +57,11 @@ class SurfaceConfig:
     # band of Eq. (5), per coordinate; the paper's (2, 24) lets the cart drift (docs/results.md)
     delta: list[float] = field(default_factory=lambda: [2.0, 12.0])
 
-    def check(self, n_coords: int) -> None:
-        _positive("surface.c0", self.c0)
-        _per_component("surface.delta", self.delta, n_coords, "generalized coordinate", _positive)
-
 
 @dataclass
 class CriticConfig:
-    name: str = "linear"  # "linear" (RBF(s) x (1, u)), "linear_xu", "quadratic", "raw" (paper-literal), "mlp"
-    centers: int = 9  # RBF centers per sliding coordinate ("linear")
-    span: float = 2.5  # RBF grid covers z = s/delta in [-span, span] ("linear")
-    hidden: int = 6  # hidden tanh units ("mlp")
+    # J(x, u; Wc): a LearnerModule; linear (RBF(s) x (1, u)), linear_xu, quadratic, raw (paper), mlp
+    model: dict[str, Any] = _target("slvsc_torch.control.critic.LinearCritic", centers=9, span=2.5)
     init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
     cycles: int = 1  # critic updates per sampling step ("sgd")
     bellman: str = "semi_gradient"  # "semi_gradient" (target held fixed) or "residual" (both terms)
@@ -84,93 +71,31 @@ class CriticConfig:
     replay: int = 0  # per-learner buffer of transitions already seen (0: the current one only)
     replay_batch: int = 32  # transitions per update when replay > 0 (the current one included)
 
-    def check(self) -> None:
-        _one_of("critic.name", self.name, CRITICS)
-        _model_checks("critic", self)
-        _one_of("critic.bellman", self.bellman, BELLMAN)
-        _one_of("critic.rule", self.rule, CRITIC_RULES)
-        if self.rule == "rls" and self.name not in LINEAR_CRITICS:
-            raise ConfigError(
-                f"critic.rule='rls' is not allowed with critic.name={self.name!r}; allowed with: "
-                f"{sorted(LINEAR_CRITICS)}"
-            )
-        _positive("critic.rls_p0", self.rls_p0)
-        if not 0.0 < self.rls_forget <= 1.0:
-            raise ConfigError(f"critic.rls_forget={self.rls_forget!r} is not allowed; it must be in (0, 1]")
-        _non_negative("critic.replay", self.replay)
-        _at_least("critic.replay_batch", self.replay_batch, 1)
-
 
 @dataclass
 class ActorConfig:
-    # "surface" (s), "linear" (RBF(s)), "raw" (paper-literal x), "mlp" or "greedy" (Eq. 14)
-    name: str = "surface"
+    # u(x; Wa): a LearnerModule (surface, linear, raw, mlp), or null: greedy argmin_u J (Eq. 14)
+    model: dict[str, Any] | None = _target("slvsc_torch.control.actor.SurfaceActor")
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
-    centers: int = 7
-    span: float = 3.0
-    hidden: int = 6
     init_std: float = 0.1
     cycles: int = 1  # action-model updates per sampling step
     loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
-    explore: float = 0.05  # probability of flipping the applied force, during learning only
+    explore: float = 0.05  # probability of flipping an applied force, during learning only
     update_on_failure: bool = False  # also update the action model on the step that fails (the paper's)
-
-    def check(self) -> None:
-        _one_of("actor.name", self.name, [*ACTORS, "greedy"])
-        _one_of("actor.output", self.output, OUTPUTS)
-        _one_of("actor.gradient", self.gradient, GRADIENTS)
-        _model_checks("actor", self)
-        _one_of("actor.loss", self.loss, ACTOR_LOSSES)
-        if not 0.0 <= self.explore <= 1.0:
-            raise ConfigError(f"actor.explore={self.explore!r} is not allowed; it must be in [0, 1]")
 
 
 @dataclass
 class FailureConfig:
-    # |x_i| beyond limits[i] ends a trial (null: no limit); Barto et al.: 12 deg and 2.4 m
-    limits: list[float | None] = field(default_factory=lambda: [math.radians(12.0), 2.4, None, None])
     cost: float | None = 10.0  # Bellman target of a failed step; null: no terminal (paper silent)
-
-    def check(self, state_dim: int) -> None:
-        def limit(name, value):  # a number > 0, or null for no limit
-            if value is not None:
-                _positive(name, value)
-
-        _per_component("failure.limits", self.limits, state_dim, "state component (a number or null)", limit)
-        if self.cost is not None:
-            _non_negative("failure.cost", self.cost)
-
-
-@dataclass
-class InitConfig:
-    # initial (and restart) states uniform in [-w, w] per component: theta0 ~ U[-0.1, 0.1] rad
-    half_width: list[float] = field(default_factory=lambda: [0.1, 0.0, 0.0, 0.0])
-
-    def check(self, state_dim: int, prefix: str = "init") -> None:
-        _per_component(f"{prefix}.half_width", self.half_width, state_dim, "state component", _non_negative)
 
 
 @dataclass
 class EvalConfig:
     episodes: int = 10  # fresh episodes per learner after freezing
     episode_s: float = 60.0  # length of each episode, s
-    settle_s: float = 10.0  # |theta| <= theta_band is required for t >= settle_s
-    theta_band: float = 0.1  # rad (Figure 2's +/-0.1 rad)
-    half_width: list[float] | None = None  # initial states; null: same as init.half_width
-
-    def check(self, state_dim: int) -> None:
-        _at_least("eval.episodes", self.episodes, 1)
-        _positive("eval.episode_s", self.episode_s)
-        _non_negative("eval.settle_s", self.settle_s)
-        if self.settle_s >= self.episode_s:
-            raise ConfigError(
-                f"eval.settle_s={self.settle_s!r} is not allowed; it must be < eval.episode_s "
-                f"({self.episode_s!r})"
-            )
-        _positive("eval.theta_band", self.theta_band)
-        if self.half_width is not None:
-            InitConfig(list(self.half_width)).check(state_dim, prefix="eval")
+    settle_s: float = 10.0  # the plant's target_band is required for t >= settle_s
+    half_width: list[float] | None = None  # initial states; null: the plant's init_half_width
 
 
 @dataclass
@@ -179,16 +104,10 @@ class LogConfig:
     tensorboard: bool = True
     progress: bool = True  # progress bar (shown only on a terminal)
 
-    def check(self) -> None:
-        _at_least("log.every_steps", self.every_steps, 1)
-
 
 @dataclass
 class CheckpointConfig:
     every_s: float = 10.0  # periodic checkpoint every this many seconds of plant time
-
-    def check(self) -> None:
-        _positive("checkpoint.every_s", self.every_s)
 
 
 @dataclass
@@ -204,20 +123,23 @@ class Config:
     lr_critic: float = 0.03  # l_c of Eq. (16)
     lr_actor: float = 0.03  # l_a of Eq. (18)
     resume: str | None = None  # checkpoint to continue from
+    init_from: str | None = None  # checkpoint whose weights start this run (under this run's config)
     # torch.compile the learning and evaluation steps: "auto" (when the run is long enough to repay it),
     # "always" or "never" (eager; the same numbers to round-off)
     compile: str = "auto"
-    plant: PlantConfig = field(default_factory=PlantConfig)
+    # the plant (a _target_ entry): its spec (input_limits, failure_limits, init_half_width, target_band)
+    # comes from the class, and any constructor argument given here overrides it
+    plant: dict[str, Any] = _target("slvsc_torch.plants.CartPole")
     surface: SurfaceConfig = field(default_factory=SurfaceConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
     actor: ActorConfig = field(default_factory=ActorConfig)
     failure: FailureConfig = field(default_factory=FailureConfig)
-    init: InitConfig = field(default_factory=InitConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
     log: LogConfig = field(default_factory=LogConfig)
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
 
     def check(self) -> None:
+        """The range rules OmegaConf's types do not express; one ``ConfigError`` line each."""
         _non_negative("seed", self.seed)
         _at_least("learners", self.learners, 1)
         _one_of("device", self.device, DEVICES)
@@ -229,19 +151,197 @@ class Config:
         _positive("lr_critic", self.lr_critic)
         _positive("lr_actor", self.lr_actor)
         _one_of("compile", self.compile, COMPILE)
-        self.plant.check()
-        n_coords = PLANTS[self.plant.name].n_coords
-        self.surface.check(n_coords)
-        self.critic.check()
-        self.actor.check()
-        self.failure.check(2 * n_coords)
-        self.init.check(2 * n_coords)
-        self.eval.check(2 * n_coords)
-        self.log.check()
-        self.checkpoint.check()
+        plant = build_target("plant", self.plant)
+        n = plant.n_coords
+        _positive("surface.c0", self.surface.c0)
+        _per_component("surface.delta", self.surface.delta, n, "generalized coordinate", _positive)
+        c, a = self.critic, self.actor
+        critic = build_target("critic.model", c.model, plant)
+        if a.model is not None:
+            build_target("actor.model", a.model, plant)
+        for prefix, group in (("critic", c), ("actor", a)):
+            _non_negative(f"{prefix}.init_std", group.init_std)
+            _at_least(f"{prefix}.cycles", group.cycles, 1)
+        _one_of("critic.bellman", c.bellman, BELLMAN)
+        _one_of("critic.rule", c.rule, CRITIC_RULES)
+        if c.rule == "rls" and not (hasattr(critic, "phi") and len(list(critic.parameters())) == 1):
+            raise ConfigError(
+                f"critic.rule='rls' is not allowed with critic.model._target_={c.model['_target_']!r}; "
+                "it needs a critic linear in one weight tensor with phi() (linear, linear_xu, quadratic)"
+            )
+        _positive("critic.rls_p0", c.rls_p0)
+        if not 0.0 < c.rls_forget <= 1.0:
+            raise ConfigError(f"critic.rls_forget={c.rls_forget!r} is not allowed; it must be in (0, 1]")
+        _non_negative("critic.replay", c.replay)
+        _at_least("critic.replay_batch", c.replay_batch, 1)
+        _one_of("actor.output", a.output, OUTPUTS)
+        _one_of("actor.gradient", a.gradient, GRADIENTS)
+        _one_of("actor.loss", a.loss, ACTOR_LOSSES)
+        if not 0.0 <= a.explore <= 1.0:
+            raise ConfigError(f"actor.explore={a.explore!r} is not allowed; it must be in [0, 1]")
+        if self.failure.cost is not None:
+            _non_negative("failure.cost", self.failure.cost)
+        e = self.eval
+        _at_least("eval.episodes", e.episodes, 1)
+        _positive("eval.episode_s", e.episode_s)
+        _non_negative("eval.settle_s", e.settle_s)
+        if e.settle_s >= e.episode_s:
+            raise ConfigError(
+                f"eval.settle_s={e.settle_s!r} is not allowed; it must be < eval.episode_s ({e.episode_s!r})"
+            )
+        if e.half_width is not None:
+            _per_component("eval.half_width", e.half_width, 2 * n, "state component", _non_negative)
+        _at_least("log.every_steps", self.log.every_steps, 1)
+        _positive("checkpoint.every_s", self.checkpoint.every_s)
 
 
-# --- helpers ---------------------------------------------------------------------------------
+def defaults_node() -> dict:
+    """Every schema field at its default, without the ``_target_`` entries (the groups ``plant``,
+    ``critic`` and ``actor`` give those whole, so that two classes' arguments are never merged)."""
+    data = to_dict(Config())
+    for key in TARGETS:
+        head, _, tail = key.partition(".")
+        data[head].pop(tail) if tail else data.pop(head)
+    return data
+
+
+def register_configs() -> None:
+    """Register in Hydra's ConfigStore: ``schema`` (the typed dataclass ``Config``) and
+    ``slvsc_defaults`` (its defaults as plain data, first in ``conf/config.yaml``'s defaults list, so
+    that every field can be overridden on the command line). Types are checked by ``validate``, which
+    merges onto ``schema``, so that a mistake is one line rather than Hydra's composition error."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    cs.store(name="schema", node=Config)
+    cs.store(name="slvsc_defaults", node=defaults_node())
+
+
+# --- building a _target_ entry ----------------------------------------------------------------
+def target_class(key: str, entry: dict) -> type:
+    """The class an entry's ``_target_`` names, checked against the kind ``key`` wants."""
+    if not isinstance(entry, dict) or not isinstance(entry.get("_target_"), str):
+        raise ConfigError(f"{key}={entry!r} is not allowed; it needs a _target_ naming a class")
+    try:
+        module, _, name = entry["_target_"].rpartition(".")
+        cls = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError):
+        raise ConfigError(
+            f"{key}._target_={entry['_target_']!r} cannot be imported; it must name module.ClassName "
+            "of an importable module"
+        ) from None
+    module, _, name = TARGETS[key].rpartition(".")
+    base = getattr(importlib.import_module(module), name)
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise ConfigError(
+            f"{key}._target_={entry['_target_']!r} is not allowed; it must name a subclass of {base.__name__}"
+        )
+    return cls
+
+
+def model_sizes(plant) -> dict[str, int]:
+    """What a model may ask for by name: n coordinates, the 2n states, m actuators."""
+    return {"dim": plant.n_coords, "state_dim": 2 * plant.n_coords, "n_inputs": plant.n_inputs}
+
+
+def build_target(key: str, entry: dict, plant=None, n_learners: int = 1):
+    """Build ``entry`` with ``hydra.utils.instantiate``; a model also gets ``n_learners`` and the sizes
+    its constructor names. Any error of the constructor becomes one ``ConfigError`` line."""
+    from hydra.utils import instantiate
+
+    cls = target_class(key, entry)
+    kwargs = {}
+    args = ()
+    if plant is not None:
+        names = set(inspect.signature(cls).parameters)
+        kwargs = {k: v for k, v in model_sizes(plant).items() if k in names and k not in entry}
+        args = (n_learners,)
+    try:
+        return instantiate(entry, *args, **kwargs, _convert_="all")
+    except Exception as exc:  # a wrong argument or value, reported by the constructor itself
+        cause = exc
+        while cause.__cause__ is not None:
+            cause = cause.__cause__
+        reason = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+        unexpected = re.search(r"unexpected keyword argument '(\w+)'", reason)
+        if unexpected:
+            params = inspect.signature(cls).parameters.values()
+            allowed = [p.name for p in params if p.name != "n_learners" and p.kind != p.VAR_KEYWORD]
+            allowed += list(getattr(cls, "SPEC_ARGS", ()))
+            raise ConfigError(
+                f"unknown config field '{key}.{unexpected.group(1)}'; {cls.__name__} takes: {allowed}"
+            ) from None
+        named = re.match(r"(?:plant\.)?(\w+)=", reason)
+        if named and (named.group(1) in entry or named.group(1) in getattr(cls, "SPEC_ARGS", ())):
+            raise ConfigError(f"{key}.{reason.removeprefix('plant.')}") from None
+        raise ConfigError(f"{key}={_show(entry)} is not allowed: {reason}") from None
+
+
+def _show(entry: dict) -> str:
+    return "{" + ", ".join(f"{k}: {v!r}" for k, v in entry.items()) + "}"
+
+
+# --- validation -------------------------------------------------------------------------------
+def validate(data: dict) -> Config:
+    """A checked ``Config`` from a plain dict (e.g. ``OmegaConf.to_container(cfg, resolve=True)``)."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"config={data!r} is not allowed; it must be a mapping")
+    data = copy.deepcopy(data)
+    entries = {}  # _target_ entries replace the schema's default whole (no merge of two classes' arguments)
+    for key in TARGETS:
+        head, _, tail = key.partition(".")
+        node = data.get(head)
+        if tail and isinstance(node, dict) and tail in node:
+            entries[key] = node.pop(tail)
+        elif not tail and head in data:
+            entries[key] = data.pop(head)
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(Config), data)
+        for key, value in entries.items():
+            OmegaConf.update(merged, key, value, merge=False)
+        cfg = OmegaConf.to_object(merged)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(_one_line(exc)) from None
+    cfg.check()
+    return cfg
+
+
+def _one_line(exc: OmegaConfBaseException) -> str:
+    key = getattr(exc, "full_key", None) or "config"
+    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if "not in" in first or "Key '" in first:
+        parent = key.rpartition(".")[0]
+        node = Config
+        for part in parent.split(".") if parent else ():
+            node = {f.name: f.type for f in dataclasses.fields(node)}.get(part, node)
+            node = _SECTIONS.get(part, node)
+        allowed = [f.name for f in dataclasses.fields(node)] if dataclasses.is_dataclass(node) else []
+        return f"unknown config field {key!r}; allowed here: {allowed}"
+    value = getattr(exc, "value", None) if hasattr(exc, "value") else None
+    shown = f"={value!r}" if value is not None else ""
+    return f"{key}{shown} is not allowed: {first}"
+
+
+_SECTIONS = {
+    "surface": SurfaceConfig,
+    "critic": CriticConfig,
+    "actor": ActorConfig,
+    "failure": FailureConfig,
+    "eval": EvalConfig,
+    "log": LogConfig,
+    "checkpoint": CheckpointConfig,
+}
+
+
+def to_dict(cfg: Config) -> dict:
+    """The config as plain data (for checkpoints, metrics and TensorBoard)."""
+    return dataclasses.asdict(cfg)
+
+
+register_configs()
+
+
+# --- range rules ------------------------------------------------------------------------------
 def _one_of(name: str, value: Any, allowed) -> None:
     if value not in allowed:
         raise ConfigError(f"{name}={value!r} is not known; allowed: {sorted(allowed)}")
@@ -269,71 +369,3 @@ def _per_component(name: str, values: list, n: int, what: str, check_each) -> No
         )
     for i, v in enumerate(values):
         check_each(f"{name}[{i}]", v)
-
-
-def _model_checks(prefix: str, cfg) -> None:
-    _at_least(f"{prefix}.centers", cfg.centers, 2)
-    _positive(f"{prefix}.span", cfg.span)
-    _at_least(f"{prefix}.hidden", cfg.hidden, 1)
-    _non_negative(f"{prefix}.init_std", cfg.init_std)
-    _at_least(f"{prefix}.cycles", cfg.cycles, 1)
-
-
-def _coerce(name: str, value: Any, tp: Any) -> Any:
-    """Check ``value`` against the annotation ``tp`` (ints accepted for floats)."""
-    origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        args = typing.get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        inner = [a for a in args if a is not type(None)]
-        return _coerce(name, value, inner[0])
-    if origin is list:
-        if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{name}={value!r} is not allowed; it must be a list")
-        (item,) = typing.get_args(tp)
-        return [_coerce(f"{name}[{i}]", v, item) for i, v in enumerate(value)]
-    if dataclasses.is_dataclass(tp):
-        return _build(tp, value, name)
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name}={value!r} is not allowed; it must be true or false")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name}={value!r} is not allowed; it must be an integer")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name}={value!r} is not allowed; it must be a number")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name}={value!r} is not allowed; it must be a string")
-        return value
-    raise TypeError(f"unsupported annotation {tp!r} for {name}")
-
-
-def _build(cls, data: Any, prefix: str = ""):
-    if not isinstance(data, dict):
-        raise ConfigError(f"{prefix or 'config'}={data!r} is not allowed; it must be a mapping")
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
-    for key in data:
-        if key not in names:
-            where = f"{prefix}.{key}" if prefix else key
-            raise ConfigError(f"unknown config field {where!r}; allowed here: {names}")
-    kwargs = {k: _coerce(f"{prefix}.{k}" if prefix else k, data[k], hints[k]) for k in names if k in data}
-    return cls(**kwargs)
-
-
-def validate(data: dict) -> Config:
-    """A checked ``Config`` from a plain dict (e.g. ``OmegaConf.to_container(cfg, resolve=True)``)."""
-    cfg = _build(Config, data)
-    cfg.check()
-    return cfg
-
-
-def to_dict(cfg: Config) -> dict:
-    """The config as plain data (for checkpoints, metrics and TensorBoard)."""
-    return dataclasses.asdict(cfg)

@@ -16,7 +16,15 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of, run_evaluation
+from slvsc_torch.build import (
+    build_controller,
+    build_plant,
+    build_trainer,
+    controller_from,
+    describe,
+    dtype_of,
+    run_evaluation,
+)
 from slvsc_torch.config import Config, ConfigError, to_dict
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
@@ -28,8 +36,7 @@ RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "thread
 # ``compile="auto"`` compiles the learning step when learners x steps reach this: below it, the eager
 # step finishes before a warm-cache compile (about 3 s) would have paid for itself (docs/results.md).
 COMPILE_MIN_LEARNER_STEPS = 1_000_000
-SHAPE_FIELDS = ("plant.name", "critic.name", "critic.centers", "critic.hidden", "actor.name")
-SHAPE_FIELDS += ("actor.centers", "actor.hidden", "learners")
+SHAPE_FIELDS = ("plant._target_", "critic.model", "actor.model", "learners")
 
 
 class Interrupted(Exception):
@@ -103,6 +110,21 @@ def _progress(cfg: Config, total: int, initial: int):
     )
 
 
+def warm_start(controller, path: str) -> None:
+    """``init_from``: a checkpoint's learned weights as the start of this run (its own config, plant and
+    learning settings stay this run's); the models must have the same shapes."""
+    data = load_checkpoint(path)
+    try:
+        saved = controller_from(data["models"], data["controller"])
+        if saved.n_learners != controller.n_learners:
+            raise ValueError(f"it holds {saved.n_learners} learners, this run {controller.n_learners}")
+        weights = {k: v for k, v in saved.state_dict().items() if k != "delta"}
+        controller.load_state_dict({**controller.state_dict(), **weights})
+    except (RuntimeError, ValueError, KeyError) as exc:
+        reason = str(exc).strip().splitlines()[0]
+        raise CheckpointError(f"init_from={path!r} does not fit this run's models: {reason}") from None
+
+
 def use_compile(cfg: Config, learner_steps: int) -> bool:
     """Whether ``cfg.compile`` asks for the compiled step for a run of ``learner_steps``."""
     if cfg.compile == "auto":
@@ -122,7 +144,9 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if cfg.device == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
     plant = build_plant(cfg)
-    controller = build_controller(cfg)
+    controller = build_controller(cfg, plant)
+    if cfg.init_from and not cfg.resume:
+        warm_start(controller, cfg.init_from)
     n_steps = int(round(cfg.learn_s / plant.tau))
     learner = build_trainer(cfg, plant, controller, compile=use_compile(cfg, cfg.learners * n_steps))
     ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
@@ -153,6 +177,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
                 "config": to_dict(cfg),
                 "trainer": learner.state_dict(),
                 "controller": learner.write_back().state_dict(),
+                "models": describe(controller),
                 "step": learner.step_count,
                 "trajectory": trajectory[: learner.step_count + 1].cpu(),
                 "learn_wall_s": learn_wall_s,
@@ -174,7 +199,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             stats = learner.learn_step(record=record, learn=cfg.learning)
             trajectory[learner.step_count] = learner.x[0]
             if stats is not None:
-                logger.log_step(learner.step_count, stats, learner.failures)
+                logger.log_step(learner.step_count, stats, learner.failures, plant.state_names)
             if learner.step_count % ckpt_every == 0 and learner.step_count < n_steps:
                 checkpoint(wall_before + time.perf_counter() - t0)
             bar.update(1)
@@ -183,7 +208,8 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     learner.write_back()  # the learned weights into ``controller``
 
     t1 = time.perf_counter()
-    result = run_evaluation(cfg, plant, controller)
+    eval_steps = cfg.learners * cfg.eval.episodes * int(round(cfg.eval.episode_s / plant.tau))
+    result = run_evaluation(cfg, plant, controller, compile=use_compile(cfg, eval_steps))
     eval_wall = time.perf_counter() - t1
     figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
 
@@ -204,18 +230,9 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         "seed": cfg.seed,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    save_states_png(
-        out_dir / "states.png",
-        figure_traj.cpu(),
-        plant.tau,
-        cfg.learn_s,
-        cfg.eval.theta_band,
-        cfg.failure.limits,
-    )
+    save_states_png(out_dir / "states.png", figure_traj.cpu(), plant, cfg.learn_s)
     if logger:
-        fig = states_figure(
-            figure_traj.cpu(), plant.tau, cfg.learn_s, cfg.eval.theta_band, cfg.failure.limits
-        )
+        fig = states_figure(figure_traj.cpu(), plant, cfg.learn_s)
         logger.log_figure("figures/states", fig, learn_steps)
         logger.log_hparams(
             _flat_hparams(to_dict(cfg)),
@@ -258,7 +275,7 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
     torch.set_num_threads(cfg.threads)
     data = load_checkpoint(path, map_location=cfg.device)
     plant = build_plant(cfg)
-    controller = build_controller(cfg, init=False)
+    controller = build_controller(cfg, plant, init=False)
     try:
         controller.load_state_dict(data["controller"])
     except (RuntimeError, KeyError) as exc:
@@ -266,7 +283,8 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
             f"checkpoint={path!r} does not match the config: {str(exc).splitlines()[0]}"
         ) from None
     t0 = time.perf_counter()
-    result = run_evaluation(cfg, plant, controller)
+    eval_steps = cfg.learners * cfg.eval.episodes * int(round(cfg.eval.episode_s / plant.tau))
+    result = run_evaluation(cfg, plant, controller, compile=use_compile(cfg, eval_steps))
     return {
         **result.summary(),
         "eval_wall_s": time.perf_counter() - t0,

@@ -1,7 +1,6 @@
 """The online rule of Eq. (15)-(18), checked against oracles written out in this file, and the trial
 mechanics of the learning step (restarts, divergence, independence of learners)."""
 
-import math
 
 import numpy as np
 import pytest
@@ -15,7 +14,6 @@ from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import CartPole
 from tests.test_models import controller
 
-LIMITS = [math.radians(12), 2.4, math.inf, math.inf]
 F, C0, DELTA, CENTERS, SPAN = 10.0, 10.0, (2.0, 12.0), 3, 2.0
 GAMMA, LC, LA, COST = 0.9, 0.05, 0.07, 10.0
 
@@ -29,7 +27,7 @@ FAILED = [False, True, False]
 def rule_for(ctrl, **settings) -> ADHDP:
     st = ADHDPSettings(**{"gamma": GAMMA, "lr_critic": LC, "lr_actor": LA, "failure_cost": COST, **settings})
     return ADHDP(
-        ctrl, CartPole(), st, seed=0, init_half_width=[0.1, 0, 0, 0], limits=LIMITS, dtype=torch.float64
+        ctrl, CartPole(), st, seed=0, dtype=torch.float64
     )
 
 
@@ -186,7 +184,7 @@ def test_a_nan_in_one_learner_marks_it_diverged_and_leaves_the_others_untouched(
 def trainer(n, seed=0, **kw):
     ctrl = controller("linear", "linear", n=n, seed=seed)
     rule = ADHDP(
-        ctrl, CartPole(), ADHDPSettings(**kw), seed=seed, init_half_width=[0.1, 0, 0, 0], limits=LIMITS,
+        ctrl, CartPole(), ADHDPSettings(**kw), seed=seed,
         dtype=torch.float64,
     )  # fmt: skip
     return Trainer(rule)
@@ -256,7 +254,7 @@ def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
     w0 = ctrl.critic.W.detach().double().clone()
     st = ADHDPSettings(critic_rule="rls", rls_p0=p0, lr_actor=0.0, gamma=0.9, failure_cost=5.0)
     rule = ADHDP(
-        ctrl, CartPole(), st, seed=0, init_half_width=[0.1, 0, 0, 0], limits=LIMITS, dtype=torch.float64
+        ctrl, CartPole(), st, seed=0, dtype=torch.float64
     )
     state = rule.init_state()
     A = torch.eye(w0.shape[1], dtype=torch.float64).repeat(n, 1, 1) / p0

@@ -42,6 +42,26 @@ def test_reloaded_controller_gives_identical_actions(trained):
         assert frozen(x[i]).shape == (50, 1) and not frozen(x[i]).requires_grad
 
 
+def test_a_checkpoint_describes_its_controller_so_that_loading_needs_no_run_config(trained, tmp_path):
+    cfg, out, _ = trained
+    data = torch.load(out / "checkpoints" / "last.pt", weights_only=True)
+    assert data["models"]["critic"]["_target_"] == "slvsc_torch.control.critic.LinearCritic"
+    bare = {k: data[k] for k in ("format", "version", "controller", "models")}  # no config, no trainer
+    torch.save(bare, tmp_path / "bare.pt")
+    x = 0.2 * torch.randn(50, 4)
+    for i in range(cfg.learners):
+        a = slvsc_torch.load_controller(tmp_path / "bare.pt", learner=i)
+        b = slvsc_torch.load_controller(out / "checkpoints" / "last.pt", learner=i)
+        assert torch.equal(a(x), b(x))
+
+
+def test_a_checkpoint_of_the_earlier_format_is_refused_in_one_line(tmp_path):
+    torch.save({"format": ckpt.FORMAT, "version": 1, "config": {}, "trainer": {}}, tmp_path / "v1.pt")
+    with pytest.raises(CheckpointError, match=r"format version 1; this slvsc_torch reads version 2") as info:
+        slvsc_torch.load_controller(tmp_path / "v1.pt")
+    assert "\n" not in str(info.value)
+
+
 def test_reloaded_checkpoint_gives_identical_metrics(trained):
     cfg, out, metrics = trained
     again = evaluate_checkpoint(cfg, str(out / "checkpoints" / "last.pt"))
@@ -72,14 +92,14 @@ def test_frozen_controller_matches_the_protocol_run_on_the_batched_models(traine
     one_by_one = run_evaluation(cfg, build_plant(cfg), FrozenLearners(frozen, ctrl.delta), record=True)
     assert torch.equal(one_by_one.success, batched.success)
     assert torch.equal(one_by_one.failed, batched.failed)
-    assert torch.equal(one_by_one.max_abs_theta, batched.max_abs_theta)
+    assert torch.equal(one_by_one.max_abs, batched.max_abs)
     assert torch.equal(one_by_one.trajectory, batched.trajectory)
     assert batched.failed.any() and not batched.failed.all()  # both outcomes are compared
 
 
 def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypatch):
     path = tmp_path / "last.pt"
-    save_checkpoint(path, {"config": {}, "trainer": {}, "controller": {"w": torch.ones(3)}})
+    save_checkpoint(path, {"config": {}, "trainer": {}, "models": {}, "controller": {"w": torch.ones(3)}})
 
     def crash(obj, f, *a, **k):
         f.write(b"partial")
@@ -87,7 +107,7 @@ def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypa
 
     monkeypatch.setattr(ckpt.torch, "save", crash)
     with pytest.raises(OSError):
-        save_checkpoint(path, {"config": {}, "trainer": {}, "controller": {"w": torch.zeros(3)}})
+        save_checkpoint(path, {"config": {}, "trainer": {}, "models": {}, "controller": {"w": torch.zeros(3)}})
     monkeypatch.undo()
     assert torch.equal(load_checkpoint(path)["controller"]["w"], torch.ones(3))
     assert [p.name for p in tmp_path.iterdir()] == ["last.pt"]  # no temporary file left behind

@@ -6,6 +6,9 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+import dataclasses
+
+from slvsc_torch.build import build_plant
 from slvsc_torch.config import Config, ConfigError, to_dict, validate
 
 CONF = str(Path(__file__).resolve().parents[1] / "conf")
@@ -21,8 +24,9 @@ def composed(overrides=(), name="config"):
 
 def test_default_config_keeps_section_5_2s_settings_but_the_cart_band():
     cfg = validate(composed())
-    assert (cfg.gamma, cfg.surface.c0, cfg.plant.tau) == (0.95, 10.0, 0.02)
-    assert (cfg.lr_critic, cfg.lr_actor, cfg.learn_s, cfg.plant.force_mag) == (0.03, 0.03, 30.0, 10.0)
+    plant = build_plant(cfg)
+    assert (cfg.gamma, cfg.surface.c0, plant.tau) == (0.95, 10.0, 0.02)
+    assert (cfg.lr_critic, cfg.lr_actor, cfg.learn_s, plant.input_limits) == (0.03, 0.03, 30.0, (10.0,))
     assert cfg.surface.delta == [2.0, 12.0]  # the paper's delta2 = 24 lets the cart drift off
 
 
@@ -33,15 +37,38 @@ def test_paper_experiment_restores_the_papers_band_and_no_exploration():
 
 
 def test_yaml_defaults_agree_with_the_schema_defaults():
-    assert validate(composed()) == Config()
+    # the plant yaml lists the cart-pole's physical parameters (at the class defaults) for overriding
+    yaml, schema = validate(composed()), Config()
+    assert dataclasses.replace(yaml, plant=schema.plant) == schema
+    assert vars(build_plant(yaml)) == vars(build_plant(schema))
 
 
+CRITIC, ACTOR = "slvsc_torch.control.critic.", "slvsc_torch.control.actor."
 GROUPS = [
-    (["critic=mlp", "actor=mlp"], {"critic.name": "mlp", "actor.name": "mlp"}),
-    (["critic=raw", "actor=raw"], {"critic.name": "raw", "actor.name": "raw"}),
-    (["actor=greedy"], {"actor.name": "greedy", "critic.name": "linear"}),
-    (["+experiment=paper"], {"critic.name": "raw", "surface.delta": [2.0, 24.0], "failure.cost": 20.0}),
-    (["learners=256", "gamma=0.9", "critic=mlp"], {"learners": 256, "gamma": 0.9, "critic.name": "mlp"}),
+    (
+        ["critic=mlp", "actor=mlp"],
+        {"critic.model._target_": CRITIC + "MLPCritic", "actor.model._target_": ACTOR + "MLPActor"},
+    ),
+    (
+        ["critic=raw", "actor=raw"],
+        {
+            "critic.model._target_": CRITIC + "RawLinearCritic",
+            "actor.model._target_": ACTOR + "RawLinearActor",
+        },
+    ),
+    (["actor=greedy"], {"actor.model": None, "critic.model._target_": CRITIC + "LinearCritic"}),
+    (
+        ["+experiment=paper"],
+        {
+            "critic.model._target_": CRITIC + "RawLinearCritic",
+            "surface.delta": [2.0, 24.0],
+            "failure.cost": 20.0,
+        },
+    ),
+    (
+        ["learners=256", "gamma=0.9", "critic=mlp", "critic.model.hidden=9"],
+        {"learners": 256, "gamma": 0.9, "critic.model.hidden": 9},
+    ),
     (
         ["plant.equations=florian", "plant.integrator=rk4", "plant.substeps=4"],
         {"plant.equations": "florian", "plant.integrator": "rk4", "plant.substeps": 4},
@@ -56,13 +83,14 @@ def test_config_groups_compose_and_validate(overrides, expected):
     for dotted, value in expected.items():
         node = cfg
         for part in dotted.split("."):
-            node = getattr(node, part)
+            node = node[part] if isinstance(node, dict) else getattr(node, part)
         assert node == value, dotted
 
 
 def test_paper_experiment_selects_the_literal_models():
     cfg = validate(composed(["+experiment=paper"]))
-    assert (cfg.critic.name, cfg.actor.name, cfg.actor.output) == ("raw", "raw", "bang_bang")
+    models = (cfg.critic.model["_target_"], cfg.actor.model["_target_"], cfg.actor.output)
+    assert models == (CRITIC + "RawLinearCritic", ACTOR + "RawLinearActor", "bang_bang")
 
 
 def test_evaluate_config_adds_only_the_checkpoint_field():
@@ -83,20 +111,22 @@ BAD = [
     ("learners", 0, "learners"),
     ("learn_s", 0.0, "learn_s"),
     ("plant.integrator", "leapfrog", "plant.integrator"),
-    ("plant.name", "acrobot", "plant.name"),
+    ("plant._target_", "slvsc_torch.plants.Acrobot", "plant._target_"),
     ("plant.equations", "wrong", "plant.equations"),
-    ("critic.name", "transformer", "critic.name"),
-    ("actor.name", "ppo", "actor.name"),
+    ("critic.model._target_", "slvsc_torch.control.critic.Transformer", "critic.model._target_"),
+    ("actor.model._target_", "torch.nn.Linear", "actor.model._target_"),
     ("actor.output", "sigmoid", "actor.output"),
     ("critic.bellman", "double", "critic.bellman"),
     ("plant.substeps", 0, "plant.substeps"),
     ("device", "tpu", "device"),
     ("eval.episodes", 0, "eval.episodes"),
     ("eval.settle_s", 60.0, "eval.settle_s"),
-    ("eval.theta_band", 0.0, "eval.theta_band"),
-    ("eval.theta_band", -0.1, "eval.theta_band"),
-    ("failure.limits", [0.2, 2.4], "failure.limits"),
-    ("init.half_width", [0.1, 0.0, 0.0, -1.0], "init.half_width[3]"),
+    ("plant.target_band", [0.0, None], "plant.target_band"),
+    ("plant.target_band", [-0.1, None], "plant.target_band"),
+    ("plant.failure_limits", [0.2, 2.4], "plant.failure_limits"),
+    ("plant.init_half_width", [0.1, 0.0, 0.0, -1.0], "plant.init_half_width"),
+    ("plant.input_limits", [10.0, 10.0], "plant.input_limits"),
+    ("eval.half_width", [0.1, 0.0, 0.0], "eval.half_width"),
     ("learners", "many", "learners"),
     ("gamma", "high", "gamma"),
     ("plant.mu_c", -0.1, "plant.mu_c"),
@@ -127,35 +157,42 @@ def test_a_bad_value_is_one_line_naming_the_field_the_value_and_what_is_allowed(
 
 
 def test_an_unknown_field_is_refused_with_the_allowed_names():
-    with pytest.raises(ConfigError, match=r"unknown config field 'critic.widht'.*'hidden'"):
+    with pytest.raises(ConfigError, match=r"unknown config field 'critic.widht'.*'cycles'"):
         validate({"critic": {"widht": 3}})
+    with pytest.raises(
+        ConfigError, match=r"unknown config field 'critic.model.widht'; MLPCritic takes: .*'hidden'"
+    ):
+        validate({"critic": {"model": {"_target_": CRITIC + "MLPCritic", "widht": 3}}})
+    with pytest.raises(ConfigError, match=r"unknown config field 'plant.mass'; CartPole takes: .*'m_c'"):
+        validate({"plant": {"_target_": "slvsc_torch.plants.CartPole", "mass": 3}})
 
 
 def test_least_squares_critic_rule_needs_a_critic_linear_in_its_weights():
     data = to_dict(Config())
-    data["critic"].update(name="mlp", rule="rls")
-    with pytest.raises(ConfigError, match=r"critic.rule='rls' is not allowed with critic.name='mlp'"):
+    data["critic"].update(model={"_target_": CRITIC + "MLPCritic"}, rule="rls")
+    with pytest.raises(
+        ConfigError, match=r"critic.rule='rls' is not allowed with critic.model._target_='.*MLPCritic'"
+    ):
         validate(data)
 
 
-@pytest.mark.parametrize("group", ["critic", "actor", "plant"])
-def test_every_group_option_lists_every_schema_field_so_any_override_composes(group):
-    import dataclasses
-
-    from slvsc_torch.config import ActorConfig, CriticConfig, PlantConfig
-
-    fields = {
-        f.name
-        for f in dataclasses.fields(
-            {"critic": CriticConfig, "actor": ActorConfig, "plant": PlantConfig}[group]
-        )
-    }
+@pytest.mark.parametrize("group", ["critic", "actor"])
+def test_model_options_give_only_their_model_and_any_schema_field_overrides_on_top(group):
+    """The group yamls repeat no schema field; every field still composes from the command line."""
     for option in sorted((Path(CONF) / group).glob("*.yaml")):
-        keys = set(OmegaConf.load(option))
-        assert keys == fields, f"{option.name}: missing {sorted(fields - keys)}"
-        composed(
-            [
-                f"{group}={option.stem}",
-                f"{group}.{sorted(fields)[0]}={OmegaConf.load(option)[sorted(fields)[0]]}",
-            ]
-        )
+        assert set(OmegaConf.load(option)) == {"model"}, option.name
+        cfg = validate(composed([f"{group}={option.stem}", f"{group}.cycles=3", f"{group}.init_std=0.2"]))
+        assert getattr(cfg, group).cycles == 3 and getattr(cfg, group).init_std == 0.2
+
+
+def test_the_plant_yaml_lists_only_constructor_arguments_and_overrides_compose():
+    import inspect
+
+    from slvsc_torch.plants import CartPole
+
+    keys = set(OmegaConf.load(Path(CONF) / "plant" / "cartpole.yaml")) - {"_target_"}
+    assert keys <= set(inspect.signature(CartPole).parameters)
+    plant = build_plant(validate(composed(["plant.m_c=2.0", "+plant.input_limits=[5.0]"])))
+    assert (
+        plant.m_c == 2.0 and plant.input_limits == (5.0,) and plant.failure_limits == CartPole.failure_limits
+    )

@@ -9,17 +9,16 @@ that engine and the hand-derived ``fused`` engine were deleted.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import pytest
 import torch
 
-from slvsc_torch.build import build_model
 from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
 from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
 from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import CartPole
+from tests.test_models import build_model
 
 REF = Path(__file__).parent / "data" / "engine_reference_6aaab76.pt"
 CASES = {
@@ -42,7 +41,6 @@ CASES = {
 }  # fmt: skip
 N, STEPS, SEED = 6, 60, 3
 HALF = [0.15, 0.5, 0.3, 0.5]
-LIMITS = [math.radians(12), 2.4, math.inf, math.inf]
 
 
 def make_trainer(case: str, dtype=torch.float64, compile=False) -> Trainer:
@@ -58,7 +56,7 @@ def make_trainer(case: str, dtype=torch.float64, compile=False) -> Trainer:
         a.init_parameters(SEED, torch.arange(N), 200, 0.1)
     ctrl = SelfLearningController(c, a, OutputMap(10.0, output, gradient), 10.0, [2.0, 12.0]).to(dtype)
     rule = ADHDP(
-        ctrl, CartPole(), ADHDPSettings(**kw), seed=SEED, init_half_width=HALF, limits=LIMITS, dtype=dtype
+        ctrl, CartPole(init_half_width=HALF), ADHDPSettings(**kw), seed=SEED, dtype=dtype
     )
     return Trainer(rule, compile=compile)
 

@@ -1,14 +1,20 @@
 """Critic, action model and output map of Section 4.2 and 5.2."""
 
-import torch
+import inspect
 
 import pytest
+import torch
 
-from slvsc_torch.build import build_model
 from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
 from slvsc_torch.control.critic import LinearCritic, RawLinearCritic
 
 F = 10.0
+
+
+def build_model(cls, n_learners, **available):
+    """``cls(n_learners, ...)`` with the constructor arguments it names, taken from ``available``."""
+    names = list(inspect.signature(cls).parameters)[1:]
+    return cls(n_learners, **{k: available[k] for k in names if k in available})
 
 
 def controller(critic="linear", actor="linear", n=3, seed=0, gradient="tanh", dtype=torch.float64, m=1):

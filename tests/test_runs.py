@@ -132,7 +132,10 @@ def test_evaluate_refuses_a_checkpoint_of_another_model_shape(run_dir, tmp_path)
     ck = out / "checkpoints" / "last.pt"
     for args, phrase in (
         ([], "checkpoint=None"),
-        (["critic=mlp"], "critic.name='linear'"),
+        (
+            ["critic=mlp"],
+            "was trained with critic.model={'_target_': 'slvsc_torch.control.critic.LinearCritic'",
+        ),
         (["learners=5"], "learners=3"),
     ):
         extra = args if not args else [f"checkpoint={ck}", *args]
@@ -152,7 +155,7 @@ def test_a_two_job_multirun_writes_one_metrics_file_per_job(tmp_path):
     "options",
     [
         {},
-        {"critic.rule": "rls", "actor.name": "surface", "actor.explore": 0.1},
+        {"critic.rule": "rls", "actor.explore": 0.1},
         {"critic.replay": 30, "critic.replay_batch": 4},
     ],
     ids=["sgd", "rls", "replay"],

@@ -16,7 +16,8 @@ def result(success, max_abs_theta):
     return EvalResult(
         success=torch.tensor(success),
         failed=torch.zeros(n, 2, dtype=torch.bool),
-        max_abs_theta=torch.tensor(max_abs_theta),
+        max_abs=torch.tensor(max_abs_theta).unsqueeze(-1),
+        checked=("theta",),
         trajectory=None,
     )
 

@@ -1,8 +1,8 @@
 """The success rule of the evaluation protocol, on trajectories written by hand.
 
-A learner succeeds when, in every episode, no failure limit is crossed (|theta| <= 12 deg, |y| <= 2.4 m,
-a finite state) and |theta| <= theta_band for all t >= settle_s (Figure 2's +/-0.1 rad after the
-transient). A stub plant replays a scripted state sequence, so every expected value below is known
+A learner succeeds when, in every episode, none of the plant's failure limits is crossed (the cart-pole:
+|theta| <= 12 deg, |y| <= 2.4 m, a finite state) and |q_i| <= target_band_i for every checked coordinate
+and all t >= settle_s (the cart-pole: Figure 2's |theta| <= 0.1 rad after the transient; y unchecked). A stub plant replays a scripted state sequence, so every expected value below is known
 before the protocol runs. All numbers are dyadic (exact in float32), so equality is exact.
 """
 
@@ -12,7 +12,7 @@ import pytest
 import torch
 
 from slvsc_torch.evaluation.protocol import evaluate
-from slvsc_torch.plants import THETA_LIMIT, Y_LIMIT
+from slvsc_torch.plants import THETA_LIMIT, CartPole
 
 TAU = 0.25  # s per step
 STEPS = 8  # episode_s = 2.0 s
@@ -20,7 +20,6 @@ SETTLE = 4  # settle_s = 1.0 s: the band holds for k >= 4
 BAND = 0.125  # rad
 IN = 0.0625  # inside the band
 PAST = 0.140625  # just past the band, still inside the 12 deg failure limit
-LIMITS = [THETA_LIMIT, Y_LIMIT, math.inf, math.inf]
 assert IN < BAND < PAST < THETA_LIMIT
 
 
@@ -35,11 +34,12 @@ class StubController:
         return torch.zeros_like(x[..., :1])
 
 
-class ScriptedPlant:
-    """Step ``k`` (1-based) returns ``states[k]`` whatever the state and action."""
+class ScriptedPlant(CartPole):
+    """The cart-pole's spec (its failure limits; its band set to BAND), but step ``k`` (1-based)
+    returns ``states[k]`` whatever the state and action."""
 
     def __init__(self, states: torch.Tensor) -> None:
-        self.tau = TAU
+        super().__init__(tau=TAU, target_band=[BAND, None], init_half_width=[0.0, 0.0, 0.0, 0.0])
         self.states = states
         self.k = 0
 
@@ -65,9 +65,6 @@ def run(states: torch.Tensor, record: bool = False):
         episodes=e,
         episode_s=STEPS * TAU,
         settle_s=SETTLE * TAU,
-        theta_band=BAND,
-        init_half_width=[0.0, 0.0, 0.0, 0.0],
-        limits=LIMITS,
         seed=0,
         record=record,
     )
@@ -78,7 +75,8 @@ def run(states: torch.Tensor, record: bool = False):
 def expect(result, success, failed, max_abs_theta):
     assert result.success.tolist() == success
     assert result.failed.tolist() == failed
-    assert result.max_abs_theta.tolist() == max_abs_theta
+    assert result.checked == ("theta",)  # the cart-pole's y has no target band
+    assert result.max_abs[:, 0].tolist() == max_abs_theta
 
 
 def test_a_pole_held_inside_the_band_succeeds():

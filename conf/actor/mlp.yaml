@@ -1,12 +1,4 @@
-name: mlp
-output: bang_bang
-gradient: tanh
-hidden: 6
-init_std: 0.1
-cycles: 1
-explore: 0.05
-# remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
-centers: 7
-span: 3.0
-loss: half_square
-update_on_failure: false   # true: also update the action model on the failing step (the paper is silent)
+# v = MLP(s/delta), one hidden tanh layer per actuator output.
+model:
+  _target_: slvsc_torch.control.actor.MLPActor
+  hidden: 6

@@ -1,14 +1,4 @@
 # J = MLP(s/delta, u/F), one hidden tanh layer.
-name: mlp
-hidden: 6
-init_std: 0.1
-cycles: 1
-bellman: semi_gradient
-# remaining fields at their schema defaults (slvsc_torch/config.py), listed so that they can be overridden:
-centers: 9
-span: 2.5
-rule: sgd
-rls_p0: 1.0
-rls_forget: 1.0
-replay: 0
-replay_batch: 32
+model:
+  _target_: slvsc_torch.control.critic.MLPCritic
+  hidden: 6

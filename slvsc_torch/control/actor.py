@@ -11,14 +11,12 @@ import torch
 from torch import nn
 
 from slvsc_torch.control.batched import BatchedMLP, LearnerModule, per_learner
+from slvsc_torch.control.features import RBFGrid
 
 
 def linear_out(phi: torch.Tensor, W: torch.Tensor) -> torch.Tensor:
     """``v_i = W_i . phi`` per actuator: ``phi (N, *batch, K)``, ``W (N, m, K)`` -> ``(N, *batch, m)``."""
     return (phi.unsqueeze(-2) * per_learner(W, phi.unsqueeze(-2))).sum(-1)
-
-
-from slvsc_torch.control.features import RBFGrid
 
 
 class LinearActor(LearnerModule):

@@ -2,7 +2,8 @@
 
 After learning, the weights are fixed (end of Section 4.2) and every learner runs ``episodes`` fresh
 episodes of ``episode_s`` seconds from new random initial states. A learner succeeds when, in every
-episode, no failure limit is crossed and ``|theta| <= theta_band`` for all ``t >= settle_s``.
+episode, none of the plant's ``failure_limits`` is crossed and ``|q_i| <= target_band_i`` for every
+checked coordinate and all ``t >= settle_s`` (the cart-pole: ``|theta| <= 0.1`` rad, Figure 2).
 """
 
 from __future__ import annotations
@@ -21,19 +22,18 @@ from slvsc_torch.rng import STREAM_EVAL, random_states
 class EvalResult:
     success: torch.Tensor  # (N,) bool
     failed: torch.Tensor  # (N, E) bool: a failure limit crossed in that episode
-    max_abs_theta: torch.Tensor  # (N,) largest |theta| for t >= settle_s over all episodes
+    max_abs: torch.Tensor  # (N, C): largest |q_i| for t >= settle_s over all episodes, checked coordinates
+    checked: tuple[str, ...]  # the C checked coordinates' names (those with a target band)
     trajectory: torch.Tensor | None  # (T, 2n): learner 0, episode 0, if recorded
 
     def summary(self) -> dict:
         n = int(self.success.numel())
         k = int(self.success.sum())
         lo, hi = wilson_interval(k, n)
-        return {
-            "success_rate": k / n,
-            "success_ci95": [lo, hi],
-            "n_learners": n,
-            "final_abs_theta_max": float(self.max_abs_theta.float().median()),
-        }
+        out = {"success_rate": k / n, "success_ci95": [lo, hi], "n_learners": n}
+        for i, name in enumerate(self.checked):  # the median learner's worst |q_i| after settling
+            out[f"final_abs_{name}_max"] = float(self.max_abs[:, i].float().median())
+        return out
 
 
 @torch.no_grad()
@@ -44,47 +44,59 @@ def evaluate(
     episodes: int,
     episode_s: float,
     settle_s: float,
-    theta_band: float,
-    init_half_width: list[float],
-    limits: list[float],
     seed: int,
+    init_half_width: list[float] | None = None,
     dtype: torch.dtype = torch.float32,
     start: torch.Tensor | None = None,
     record: bool = False,
+    compile: bool = False,
 ) -> EvalResult:
     """Run every learner's frozen controller for ``episodes`` episodes at once, shape ``(N, E, 2n)``.
 
-    ``start`` (shape ``(N, 2n)``) replaces episode 0's random start, e.g. to continue from the last
-    learning state for Figure 2.
+    Starts are uniform in ``init_half_width`` (default: the plant's). ``start`` (shape ``(N, 2n)``)
+    replaces episode 0's random start, e.g. to continue from the last learning state for Figure 2.
+    ``compile=True`` runs the step through ``torch.compile`` (the same numbers).
     """
     device = controller.delta.device
     n = controller.n_learners
+    half_width = plant.init_half_width if init_half_width is None else init_half_width
     ids = torch.arange(n, device=device).view(n, 1)
     counter = torch.arange(episodes, device=device).view(1, episodes)
-    x = random_states(seed, ids, counter, init_half_width, STREAM_EVAL, dtype)
+    x = random_states(seed, ids, counter, list(half_width), STREAM_EVAL, dtype)
     if start is not None:
         x[:, 0] = start.to(dtype)
-    limits_t = torch.tensor([float(v) for v in limits], dtype=dtype, device=device)
+    limits = plant.failure_limits_tensor(x)
+    checked = [i for i, band in enumerate(plant.target_band) if band is not None]
+    band = torch.tensor([plant.target_band[i] for i in checked], dtype=dtype, device=device)
+    names = tuple(plant.state_names[i] for i in checked)
     steps = int(round(episode_s / plant.tau))
     settle = int(round(settle_s / plant.tau))
-    failed = out_of_bounds(x, limits_t)
-    max_theta = torch.zeros(n, episodes, dtype=dtype, device=device)
+
+    def step(x, failed, max_abs, after_settle: bool):
+        x_next = plant.step(x, controller.act(x))
+        newly = out_of_bounds(x_next, limits) & ~failed
+        failed = failed | newly
+        # a failed episode stops where it failed; its |q| stays in the record
+        x = torch.where((failed & ~newly).unsqueeze(-1), x, x_next)
+        if after_settle:
+            q = x[..., checked].abs().nan_to_num(nan=float("inf"))
+            max_abs = torch.maximum(max_abs, q)
+        return x, failed, max_abs
+
+    if compile:
+        step = torch.compile(step, fullgraph=True, dynamic=False)
+    failed = out_of_bounds(x, limits)
+    max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
     traj = [x[0, 0].clone()] if record else None
     for k in range(1, steps + 1):
-        x_next = plant.step(x, controller.act(x))
-        newly = out_of_bounds(x_next, limits_t) & ~failed
-        failed |= newly
-        # a failed episode stops where it failed; its |theta| stays in the record
-        x = torch.where(failed.unsqueeze(-1) & ~newly.unsqueeze(-1), x, x_next)
-        if k >= settle:
-            theta = x[..., 0].abs().nan_to_num(nan=float("inf"))
-            max_theta = torch.maximum(max_theta, theta)
+        x, failed, max_abs = step(x, failed, max_abs, k >= settle)
         if record:
             traj.append(x[0, 0].clone())
-    success = ~failed.any(-1) & (max_theta <= theta_band).all(-1)
+    success = ~failed.any(-1) & (max_abs <= band).all(-1).all(-1)
     return EvalResult(
         success=success,
         failed=failed,
-        max_abs_theta=max_theta.amax(-1),
+        max_abs=max_abs.amax(1),
+        checked=names,
         trajectory=torch.stack(traj) if record else None,
     )

@@ -9,7 +9,7 @@ from pathlib import Path
 import torch
 
 FORMAT = "slvsc_torch.checkpoint"
-VERSION = 2  # 2: one learning engine (state of learning/adhdp.py), weights under "controller"
+VERSION = 2  # 2: one learning engine's state, weights under "controller", their description under "models"
 
 
 class CheckpointError(ValueError):
@@ -35,8 +35,17 @@ def save_checkpoint(path: str | Path, payload: dict) -> None:
         raise
 
 
-def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") -> dict:
-    """Load and check a checkpoint; every way it can be unusable is one ``CheckpointError`` line."""
+REQUIRED = ("config", "trainer", "controller", "models")
+
+
+def load_checkpoint(
+    path: str | Path, map_location: str | torch.device = "cpu", require: tuple[str, ...] = REQUIRED
+) -> dict:
+    """Load and check a checkpoint; every way it can be unusable is one ``CheckpointError`` line.
+
+    ``require``: the entries the caller needs (a frozen controller needs only ``controller`` and
+    ``models``; continuing a run needs all).
+    """
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint={str(path)!r} does not exist or is not a file")
@@ -54,7 +63,7 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
             f"checkpoint={str(path)!r} has format version {data.get('version')!r}; "
             f"this slvsc_torch reads version {VERSION} (retrain, or read it with the release that wrote it)"
         )
-    for key in ("config", "trainer", "controller"):
+    for key in require:
         if key not in data:
             raise CheckpointError(f"checkpoint={str(path)!r} is incomplete: no {key!r} entry")
     return data

@@ -8,8 +8,6 @@ import torch
 from torch.utils.tensorboard import SummaryWriter
 from torch.utils.tensorboard.summary import hparams
 
-STATE_TAGS = ("theta", "y", "theta_dot", "y_dot")
-
 
 class TensorBoardLogger:
     """Scalars over learning steps: mean over learners and learner 0, under ``state/``, ``surface/``,
@@ -18,15 +16,20 @@ class TensorBoardLogger:
     def __init__(self, log_dir: str | Path) -> None:
         self.writer = SummaryWriter(log_dir=str(log_dir))
 
-    def log_step(self, step: int, stats: dict[str, torch.Tensor], failures: torch.Tensor) -> None:
+    def log_step(
+        self, step: int, stats: dict[str, torch.Tensor], failures: torch.Tensor, state_names: tuple[str, ...]
+    ) -> None:
+        """One step's scalars; ``state_names`` (the plant's spec) name the ``state/`` tags."""
         scalars: dict[str, torch.Tensor] = {}
         x = stats["x"]
-        for i, name in enumerate(STATE_TAGS[: x.shape[-1]]):
+        for i, name in enumerate(state_names):
             scalars[f"state/{name}_mean"] = x[:, i].mean()
             scalars[f"state/{name}_learner0"] = x[0, i]
         for i in range(stats["s"].shape[-1]):
             scalars[f"surface/s{i + 1}_mean"] = stats["s"][:, i].mean()
             scalars[f"surface/s{i + 1}_learner0"] = stats["s"][0, i]
+        for i in range(stats["u"].shape[-1]):
+            scalars[f"action/u{i + 1}_mean"] = stats["u"][:, i].mean()
         for key, tag in (("U", "cost/U"), ("J", "critic/J"), ("e_c", "losses/e_c"), ("e_a", "losses/e_a")):
             scalars[f"{tag}_mean"] = stats[key].mean()
             scalars[f"{tag}_learner0"] = stats[key][0]

@@ -48,7 +48,6 @@ Options beyond the paper (each off by default, so the default is the paper's one
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import torch
@@ -114,8 +113,9 @@ def _per_learner(mask: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
 class ADHDP:
     """The learning step of ``N`` independent learners, each with its own plant (Section 4.2, 5.2).
 
-    On a failure (``out_of_bounds``: a failure limit crossed, or a non-finite state) the learner's
-    plant restarts from a fresh random state drawn for that learner and step, and ``failures`` counts
+    On a failure (``out_of_bounds``: one of the plant's ``failure_limits`` crossed, or a non-finite
+    state) the learner's plant restarts from a fresh random state in the plant's ``init_half_width``,
+    drawn for that learner and step, and ``failures`` counts
     it; a non-finite state never reaches the weights. A learner whose weights would become
     non-finite keeps its previous weights and is marked ``diverged``; it gets no further updates, and
     the other learners are untouched.
@@ -128,8 +128,6 @@ class ADHDP:
         settings: ADHDPSettings,
         *,
         seed: int,
-        init_half_width: list[float],
-        limits: list[float],
         dtype: torch.dtype = torch.float32,
     ) -> None:
         settings.check()
@@ -140,8 +138,8 @@ class ADHDP:
         self.controller, self.plant, self.settings = controller, plant, settings
         self.seed, self.dtype = int(seed), dtype
         self.device = controller.delta.device
-        self.init_half_width = [float(w) for w in init_half_width]
-        self.limits = torch.tensor([float(v) for v in limits], dtype=dtype, device=self.device)
+        self.init_half_width = [float(w) for w in plant.init_half_width]  # the plant's spec
+        self.limits = plant.failure_limits_tensor(torch.zeros((), dtype=dtype, device=self.device))
         self.learner_ids = torch.arange(controller.n_learners, device=self.device)
         self.lazy_restart = False  # eager only: skip the restart draw on a step with no failure
 
@@ -361,8 +359,3 @@ class ADHDP:
         W = torch.where(ok.unsqueeze(-1), w_new, w).to(W.dtype)
         J = (f * w).sum(-1)
         return {name: W}, P, diverged | ~ok, J.to(W.dtype), e_c.to(W.dtype)
-
-
-def limits_tensor(limits: list[float | None]) -> list[float]:
-    """Failure limits with ``None`` (no limit) as infinity."""
-    return [math.inf if v is None else float(v) for v in limits]

@@ -11,6 +11,8 @@ Eq. (22) uses ``B = [1, 1]^T`` (one force F on both rows), and an unactuated joi
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from slvsc_torch.plants.integrators import get_integrator
@@ -29,14 +31,40 @@ class EulerLagrangePlant:
     (``phi(q)``). They may override ``accelerations`` with a closed form; the generic one solves
     ``D q'' = u - C q' - phi``.
 
+    The *spec* is what generic code (controller, learning rule, evaluation, logging, plots, the Gym
+    adapter) reads, so that a new plant needs no edit of the package. Subclasses declare it as class
+    attributes, and the constructor's keyword arguments (config values) override any of them:
+
+    - ``state_names``: the ``2n`` state names, ``q`` then ``q'``;
+    - ``input_limits``: ``F_i`` per actuator; Omega is the product of ``{-F_i, +F_i}`` (Eq. 7);
+    - ``failure_limits``: per state, ``|x_i|`` beyond it ends a trial (``None``: no limit);
+    - ``init_half_width``: per state, starts and restarts are uniform in ``[-w_i, w_i]``;
+    - ``target_band``: per coordinate, the success rule's ``|q_i| <= band_i`` after settling
+      (``None``: unchecked).
+
     Eq. (2) of the paper prints ``x2' = -D^{-1}(u + C x2 + phi)``, which contradicts Eq. (1); this
     class follows Eq. (1), ``x2' = D^{-1}(u - C x2 - phi)``.
     """
 
+    SPEC_ARGS = ("input_limits", "failure_limits", "init_half_width", "target_band")
     n_coords: int
-    coordinate_names: tuple[str, ...] = ()
+    state_names: tuple[str, ...]
+    input_limits: tuple[float, ...]
+    failure_limits: tuple[float | None, ...]
+    init_half_width: tuple[float, ...]
+    target_band: tuple[float | None, ...]
 
-    def __init__(self, tau: float = 0.02, integrator: str = "euler", substeps: int = 1) -> None:
+    def __init__(
+        self,
+        tau: float = 0.02,
+        integrator: str = "euler",
+        substeps: int = 1,
+        *,
+        input_limits: list[float] | None = None,
+        failure_limits: list[float | None] | None = None,
+        init_half_width: list[float] | None = None,
+        target_band: list[float | None] | None = None,
+    ) -> None:
         if not tau > 0:
             raise ValueError(f"tau={tau!r} is not allowed; the sampling period must be > 0 s")
         if int(substeps) != substeps or substeps < 1:
@@ -45,6 +73,47 @@ class EulerLagrangePlant:
         self.substeps = int(substeps)
         self.integrator_name = integrator
         self._integrate = get_integrator(integrator)
+        given = {
+            "input_limits": input_limits,
+            "failure_limits": failure_limits,
+            "init_half_width": init_half_width,
+            "target_band": target_band,
+        }
+        for name, value in given.items():
+            if value is not None:
+                setattr(self, name, tuple(value))
+
+    def check_spec(self) -> None:
+        """One ``ValueError`` line for a spec entry of the wrong length or value."""
+        n, m = self.n_coords, self.input_matrix.shape[-1]
+        sizes = {"input_limits": (m, "actuator"), "failure_limits": (2 * n, "state"),
+                 "init_half_width": (2 * n, "state"), "target_band": (n, "coordinate")}  # fmt: skip
+        if len(self.state_names) != 2 * n:
+            raise ValueError(f"state_names={list(self.state_names)!r} needs {2 * n} names (q, then q')")
+        for name, (size, what) in sizes.items():
+            values = list(getattr(self, name))
+            if len(values) != size:
+                raise ValueError(f"{name}={values!r} is not allowed; it needs one value per {what} ({size})")
+            for v in values:
+                nullable = name in ("failure_limits", "target_band")
+                ok = (v is None and nullable) or (
+                    isinstance(v, (int, float))
+                    and math.isfinite(v)
+                    and (v >= 0 if name == "init_half_width" else v > 0)
+                )
+                if not ok:
+                    rule = ">= 0" if name == "init_half_width" else "> 0"
+                    allowed = f"numbers {rule}" + (" or null" if nullable else "")
+                    raise ValueError(f"{name}={values!r} is not allowed; allowed: {allowed}")
+
+    @property
+    def coordinate_names(self) -> tuple[str, ...]:
+        return tuple(self.state_names[: self.n_coords])
+
+    def failure_limits_tensor(self, like: torch.Tensor) -> torch.Tensor:
+        """``failure_limits`` as a tensor, ``None`` as infinity."""
+        values = [math.inf if v is None else float(v) for v in self.failure_limits]
+        return torch.tensor(values, dtype=like.dtype, device=like.device)
 
     # --- Eq. (1) terms -------------------------------------------------------------------------
     @property
@@ -54,7 +123,7 @@ class EulerLagrangePlant:
 
     @property
     def n_inputs(self) -> int:
-        return self.input_matrix.shape[-1]
+        return len(self.input_limits)
 
     def mass_matrix(self, q: torch.Tensor) -> torch.Tensor:
         """Inertia matrix ``D(q)``, shape ``(..., n, n)``."""
@@ -104,5 +173,5 @@ class EulerLagrangePlant:
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}(tau={self.tau}, integrator={self.integrator_name!r}, "
-            f"substeps={self.substeps})"
+            f"substeps={self.substeps}, input_limits={list(self.input_limits)})"
         )

@@ -40,18 +40,22 @@ class CartPole(EulerLagrangePlant):
     Args:
         g: gravity, m/s^2. m_c: cart mass, kg. m: pole mass, kg. l: half pole length, m.
         mu_c: cart-on-track friction coefficient. mu_p: pole-on-cart friction coefficient.
-        force_mag: bang-bang force magnitude |F|, N (Section 5.2: 10 N).
         equations: ``"barto"`` (default), ``"printed"`` or ``"florian"``; see the module docstring.
         tau: sampling period, s. integrator: ``"euler"``, ``"semi_implicit"`` or ``"rk4"``.
         substeps: integrator steps per sampling period.
+        input_limits, failure_limits, init_half_width, target_band: override the spec (class
+            attributes below; see ``EulerLagrangePlant``).
 
     ``step(x, a)`` and ``dynamics(x, a)`` take ``x`` of shape ``(..., 4)`` and the force ``a`` in
     newtons, shape ``(..., 1)``.
     """
 
     n_coords = 2
-    coordinate_names = ("theta", "y")
     state_names = ("theta", "y", "theta_dot", "y_dot")
+    input_limits = (10.0,)  # Section 5.2: F = +/-10 N
+    failure_limits = (math.radians(12.0), 2.4, None, None)  # Barto et al. (1983): 12 deg, 2.4 m
+    init_half_width = (0.1, 0.0, 0.0, 0.0)  # theta0 ~ U[-0.1, 0.1] rad, the other states 0
+    target_band = (0.1, None)  # Figure 2: |theta| within 0.1 rad; the cart position is unchecked
 
     def __init__(
         self,
@@ -61,16 +65,16 @@ class CartPole(EulerLagrangePlant):
         l: float = 0.5,
         mu_c: float = 0.0005,
         mu_p: float = 0.000002,
-        force_mag: float = 10.0,
         equations: str = "barto",
         tau: float = 0.02,
         integrator: str = "euler",
         substeps: int = 1,
+        **spec,
     ) -> None:
-        super().__init__(tau=tau, integrator=integrator, substeps=substeps)
+        super().__init__(tau=tau, integrator=integrator, substeps=substeps, **spec)
         if equations not in EQUATIONS:
             raise ValueError(f"equations={equations!r} is not known; allowed: {list(EQUATIONS)}")
-        for name, value in (("g", g), ("m_c", m_c), ("m", m), ("l", l), ("force_mag", force_mag)):
+        for name, value in (("g", g), ("m_c", m_c), ("m", m), ("l", l)):
             if not value > 0:
                 raise ValueError(f"{name}={value!r} is not allowed; it must be > 0")
         for name, value in (("mu_c", mu_c), ("mu_p", mu_p)):
@@ -78,10 +82,15 @@ class CartPole(EulerLagrangePlant):
                 raise ValueError(f"{name}={value!r} is not allowed; it must be >= 0")
         self.g, self.m_c, self.m, self.l = float(g), float(m_c), float(m), float(l)
         self.mu_c, self.mu_p = float(mu_c), float(mu_p)
-        self.force_mag = float(force_mag)
         self.equations = equations
         self.total_mass = self.m_c + self.m
         self.ml = self.m * self.l
+        self.check_spec()
+
+    @property
+    def force_mag(self) -> float:
+        """``|F|`` of the one actuator (Section 5.2: 10 N)."""
+        return self.input_limits[0]
 
     # --- closed-form accelerations (fast path; Eq. 19-20 and their variants) ---------------------
     def accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
@@ -222,7 +231,7 @@ class CartPole(EulerLagrangePlant):
     def _physical(self) -> CartPole:
         if self.equations == "barto":
             return self
-        return CartPole(self.g, self.m_c, self.m, self.l, self.mu_c, self.mu_p, self.force_mag)
+        return CartPole(self.g, self.m_c, self.m, self.l, self.mu_c, self.mu_p)
 
     def _require_el_form(self) -> None:
         if self.equations == "florian":
@@ -237,5 +246,4 @@ def _matrix(a11, a12, a21, a22) -> torch.Tensor:
 
 
 # Failure limits of Barto et al. (1983), used for trial restarts and the evaluation protocol.
-THETA_LIMIT = 12.0 * math.pi / 180.0
-Y_LIMIT = 2.4
+THETA_LIMIT, Y_LIMIT = CartPole.failure_limits[:2]
