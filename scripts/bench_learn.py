@@ -1,21 +1,26 @@
 """Learner steps per second of online learning (one step = plant step + critic update + actor update).
 
-Four implementations of the same step, at each number of learners:
+Three implementations of the same step, at each number of learners:
 
 (a) plain: one learner at a time, one step at a time, torch.nn modules of the same models, autograd
-    (``loss.backward()``) and ``torch.optim.SGD``; written out plainly below (no batching, no fusion);
-(b) batched autograd: ``slvsc_torch.learning.Trainer.learn_step`` (all learners in one tensor program);
-(c) fused eager: ``slvsc_torch.learning.fused.FusedTrainer`` (closed-form gradients, no autograd);
-(d) fused compiled: the same step ``torch.compile``'d whole (``fullgraph=True``, ``dynamic=False``),
-    one step per call, and ``--unroll`` steps per call (row "unrolled"; each still exactly one step).
+    (``loss.backward()``) and ``torch.optim.SGD``; written out plainly below (no batching), always on
+    the CPU;
+(b) the engine, eager: ``Trainer(rule, compile=False).learn_step()``, ``rule = ADHDP`` (all learners in
+    one tensor program, gradients by ``torch.func.grad``);
+(c) the engine, compiled: ``Trainer(rule, compile=True)``, the whole step ``torch.compile``'d
+    (``fullgraph=True``, ``dynamic=False``), one step per call.
 
 The models are those of the default config (``slvsc_torch.config.Config``) unless ``--critic`` /
-``--actor`` say otherwise. Rates are medians over repeats after a warm-up; the compile time of (d) is
-reported separately. (a) loops over learners, so its rate does not depend on how many there are; it
-is measured on at most ``--plain-learners`` of them.
+``--actor`` say otherwise. Rates are medians over repeats after a warm-up. The compile time of (c) is
+reported apart, twice per number of learners: "cold", the first compile of that shape in this process
+(inductor's caches start empty in a fresh folder unless ``--warm-cache``), and "warm", a second compile
+of the same shape in a fresh ``Trainer`` after ``torch._dynamo.reset()`` (what a later run pays when
+inductor's on-disk cache already holds the step). (a) loops over learners, so its rate does not depend
+on how many there are; it is measured on at most ``--plain-learners`` of them.
 
     python scripts/bench_learn.py                  # the full table
     python scripts/bench_learn.py --quick          # fewer repeats, learners 1, 256, 4096
+    python scripts/bench_learn.py --impl bc --learners 1 4096 --device cuda
     python scripts/bench_learn.py --memory         # peak RSS after 30 s and 300 s of learning
 """
 
@@ -29,28 +34,28 @@ if "--warm-cache" not in sys.argv:  # compile times from cold: inductor's caches
     os.environ["TORCHINDUCTOR_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_learn_inductor_")
 
 import argparse
-import math
+import platform
 import resource
 import statistics
 import subprocess
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import torch
+import yaml
 from torch import nn
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer  # noqa: E402
-from slvsc_torch.config import Config  # noqa: E402
-from slvsc_torch.learning.fused import FusedTrainer  # noqa: E402
+from slvsc_torch.config import Config, to_dict, validate  # noqa: E402
 
 IMPLEMENTATIONS = {
     "a": "(a) plain per-learner autograd",
-    "b": "(b) batched autograd Trainer",
-    "c": "(c) fused eager",
-    "d": "(d) fused compiled",
-    "e": "(d) fused compiled, --unroll steps/call",
+    "b": "(b) engine, eager",
+    "c": "(c) engine, compiled",
 }
 
 
@@ -71,11 +76,33 @@ class RBF(nn.Module):
         return (g[0].unsqueeze(-1) * g[1].unsqueeze(-2)).flatten()
 
 
+# the library's models the plain reference writes out, by class name
+PLAIN_CRITICS = {"LinearCritic": "linear", "RawLinearCritic": "raw", "MLPCritic": "mlp"}
+PLAIN_ACTORS = {
+    "LinearActor": "linear",
+    "SurfaceActor": "surface",
+    "RawLinearActor": "raw",
+    "MLPActor": "mlp",
+}
+
+
+def plain_spec(module, table: dict, init_std: float, what: str) -> SimpleNamespace:
+    """The plain model's kind and sizes, read from the library's built ``module`` (one learner)."""
+    cls = type(module).__name__
+    if cls not in table:
+        raise SystemExit(f"{what} {cls}: the plain reference (a) has {sorted(table)}; use --impl bc")
+    spec = SimpleNamespace(name=table[cls], init_std=init_std)
+    if hasattr(module, "features"):  # RBF grid
+        spec.centers, spec.span = module.features.centers, module.features.span
+    if hasattr(module, "net"):  # BatchedMLP: W1 is (learners, hidden, in)
+        spec.hidden = module.net.W1.shape[1]
+    return spec
+
+
 class PlainCritic(nn.Module):
-    def __init__(self, name: str, cfg: Config) -> None:
+    def __init__(self, c: SimpleNamespace) -> None:
         super().__init__()
-        c = cfg.critic
-        self.name = name
+        name = self.name = c.name
         if name == "linear":  # J = W . [psi(z), psi(z) u/F]
             self.rbf = RBF(c.centers, c.span)
             self.out = nn.Linear(2 * c.centers**2, 1, bias=False)
@@ -84,7 +111,7 @@ class PlainCritic(nn.Module):
         elif name == "mlp":  # J = w2 . tanh(W1 (z, u/F) + b1) + b2
             self.out = nn.Sequential(nn.Linear(3, c.hidden), nn.Tanh(), nn.Linear(c.hidden, 1))
         else:
-            raise SystemExit(f"--critic {name!r}: the plain reference has linear, raw and mlp")
+            raise SystemExit(f"critic {name!r}: the plain reference has linear, raw and mlp")
         for p in self.parameters():
             nn.init.normal_(p, std=c.init_std)
 
@@ -98,10 +125,9 @@ class PlainCritic(nn.Module):
 
 
 class PlainActor(nn.Module):
-    def __init__(self, name: str, cfg: Config) -> None:
+    def __init__(self, a: SimpleNamespace) -> None:
         super().__init__()
-        a = cfg.actor
-        self.name = name
+        name = self.name = a.name
         if name == "linear":  # v = W . psi(z)
             self.rbf = RBF(a.centers, a.span)
             self.out = nn.Linear(a.centers**2, 1, bias=False)
@@ -112,9 +138,7 @@ class PlainActor(nn.Module):
         elif name == "mlp":
             self.out = nn.Sequential(nn.Linear(2, a.hidden), nn.Tanh(), nn.Linear(a.hidden, 1))
         else:
-            raise SystemExit(
-                f"--actor {name!r}: the plain reference has linear, surface, raw, mlp and greedy"
-            )
+            raise SystemExit(f"actor {name!r}: the plain reference has linear, surface, raw, mlp and greedy")
         for p in self.parameters():
             nn.init.normal_(p, std=a.init_std)
 
@@ -127,29 +151,43 @@ class PlainActor(nn.Module):
 
 
 class PlainLearner:
-    """One learner of Section 4.2 written the ordinary way: modules, a loss, ``backward``, SGD."""
+    """One learner of Section 4.2 written the ordinary way: modules, a loss, ``backward``, SGD.
 
-    def __init__(self, cfg: Config, plant) -> None:
-        self.cfg, self.plant = cfg, plant
-        self.F = cfg.plant.force_mag
-        self.delta = torch.tensor(cfg.surface.delta)
-        self.limits = torch.tensor([math.inf if v is None else v for v in cfg.failure.limits])
-        self.half_width = torch.tensor(cfg.init.half_width)
-        self.critic = PlainCritic(cfg.critic.name, cfg)
-        self.actor = None if cfg.actor.name == "greedy" else PlainActor(cfg.actor.name, cfg)
-        self.opt_c = torch.optim.SGD(self.critic.parameters(), lr=cfg.lr_critic)
-        self.opt_a = None if self.actor is None else torch.optim.SGD(self.actor.parameters(), lr=cfg.lr_actor)
+    The models' kinds and sizes, the constants (force, failure limits, start box) and the learning
+    settings are read from the library's built learning rule ``rule`` (one learner, CPU), so that both
+    step the same problem; ``cfg`` gives only the initial weights' spread.
+    """
+
+    def __init__(self, cfg: Config, rule) -> None:
+        self.plant, self.st = rule.plant, rule.settings
+        ctrl = rule.controller
+        if ctrl.output_map.n_inputs != 1:
+            raise SystemExit("the plain reference (a) has one actuator; use --impl bc for this plant")
+        self.F = ctrl.output_map.limits[0]
+        self.gradient = ctrl.output_map.gradient
+        self.c0, self.delta = ctrl.c0, ctrl.delta.detach().cpu().clone()
+        self.limits = rule.limits.cpu()
+        self.half_width = torch.tensor(rule.init_half_width)
+        self.critic = PlainCritic(plain_spec(ctrl.critic, PLAIN_CRITICS, cfg.critic.init_std, "critic"))
+        self.actor = None
+        if ctrl.actor is not None:
+            self.actor = PlainActor(plain_spec(ctrl.actor, PLAIN_ACTORS, cfg.actor.init_std, "actor"))
+        self.opt_c = torch.optim.SGD(self.critic.parameters(), lr=self.st.lr_critic)
+        self.opt_a = (
+            None if self.actor is None else torch.optim.SGD(self.actor.parameters(), lr=self.st.lr_actor)
+        )
         self.x = self.restart()
 
     def restart(self) -> torch.Tensor:
-        return (2 * torch.rand(4) - 1) * self.half_width
+        return (2 * torch.rand(self.half_width.shape) - 1) * self.half_width
 
     def z(self, x):
-        return (self.cfg.surface.c0 * x[:2] + x[2:]) / self.delta
+        n = x.shape[-1] // 2
+        return (self.c0 * x[:n] + x[n:]) / self.delta
 
     def u_of(self, v):  # the bang-bang output map, straight-through the surrogate
         hard = torch.where(v >= 0, self.F, -self.F).detach()
-        soft = self.F * (torch.tanh(v) if self.cfg.actor.gradient == "tanh" else v)
+        soft = self.F * (torch.tanh(v) if self.gradient == "tanh" else v)
         return hard + soft - soft.detach()
 
     @torch.no_grad()
@@ -161,19 +199,20 @@ class PlainLearner:
         return torch.where(self.actor(x, z) >= 0, self.F, -self.F).reshape(1)
 
     def step(self) -> None:
-        cfg, x = self.cfg, self.x
+        st, x = self.st, self.x
         u = self.act(x)
-        if cfg.actor.explore > 0 and torch.rand(()) < cfg.actor.explore:
+        if st.explore > 0 and torch.rand(()) < st.explore:
             u = -u
         x_next = self.plant.step(x, u)
         failed = bool(((x_next.abs() > self.limits) | ~x_next.isfinite()).any())
-        s_next = cfg.surface.c0 * x_next[:2] + x_next[2:]
+        n = x_next.shape[-1] // 2
+        s_next = self.c0 * x_next[:n] + x_next[n:]
         U = 1.0 if failed or bool((s_next.abs() >= self.delta).any()) else 0.0
         with torch.no_grad():  # the target of Eq. (15), held fixed
-            if failed and cfg.failure.cost is not None:
-                target = torch.tensor(cfg.failure.cost)
+            if failed and st.failure_cost is not None:
+                target = torch.tensor(st.failure_cost)
             else:
-                target = U + cfg.gamma * self.critic(x_next, self.z(x_next), self.act(x_next) / self.F)
+                target = U + st.gamma * self.critic(x_next, self.z(x_next), self.act(x_next) / self.F)
         z = self.z(x)
         e_c = self.critic(x, z, u / self.F) - target
         self.opt_c.zero_grad()
@@ -187,72 +226,102 @@ class PlainLearner:
         self.x = self.restart() if failed else x_next
 
 
-# --- the library's implementations -----------------------------------------------------------------
-def config(args, learners: int) -> Config:
-    cfg = Config()
-    cfg.learners, cfg.device = learners, args.device
-    if args.critic:
-        cfg.critic.name = args.critic
-    if args.actor:
-        cfg.actor.name = args.actor
-    cfg.check()
-    return cfg
+# --- the library's engine ---------------------------------------------------------------------------
+def config(args, learners: int, device: str | None = None) -> Config:
+    """The default config, with ``--critic`` / ``--actor`` taken from their ``conf/`` group files."""
+    data = to_dict(Config())
+    for group, name in (("critic", args.critic), ("actor", args.actor)):
+        if name:
+            path = ROOT / "conf" / group / f"{name}.yaml"
+            if not path.is_file():
+                allowed = sorted(q.stem for q in path.parent.glob("*.yaml"))
+                raise SystemExit(f"--{group} {name!r} is not known; allowed: {allowed}")
+            data[group].update(yaml.safe_load(path.read_text()) or {})
+    data.update(learners=learners, device=device or args.device)
+    return validate(data)
 
 
-def library_trainer(args, learners: int):
-    cfg = config(args, learners)
+def model_names(cfg: Config) -> str:
+    ctrl = build_controller(cfg, n_learners=1, init=False)
+    actor = "greedy (none)" if ctrl.actor is None else type(ctrl.actor).__name__
+    return f"critic {type(ctrl.critic).__name__}, actor {actor}"
+
+
+def library_trainer(args, learners: int, compile: bool = False, device: str | None = None):
+    cfg = config(args, learners, device)
     plant = build_plant(cfg)
-    return build_trainer(cfg, plant, build_controller(cfg))
+    return build_trainer(cfg, plant, build_controller(cfg), compile=compile)
+
+
+def sync(device: str) -> None:
+    if device == "cuda":
+        torch.cuda.synchronize()
+
+
+def compiled_trainer(args, learners: int):
+    """A compiled trainer whose step is compiled already; returns it with its compile seconds."""
+    torch._dynamo.reset()  # a fresh trace: a Trainer of the same shape would reuse dynamo's in-memory one
+    trainer = library_trainer(args, learners, compile=True)
+    trainer.warm_up(learn=True)
+    sync(args.device)
+    return trainer, trainer.compile_s
 
 
 def make_runner(impl: str, args, learners: int):
-    """``(run(steps), compile_seconds)``: ``run`` advances every learner ``steps`` steps."""
+    """``(run(steps), compile_s, stepped, device)``: ``run`` advances the learners ``steps`` steps.
+
+    ``compile_s`` is ``(cold, warm)`` for (c), else None; ``stepped`` is how many learners ``run``
+    advances (fewer than ``learners`` for (a)).
+    """
     if impl == "a":
-        cfg = config(args, 1)
         torch.manual_seed(0)
-        plant = build_plant(cfg)
-        learners_ = [PlainLearner(cfg, plant) for _ in range(min(learners, args.plain_learners))]
+        rule = library_trainer(args, 1, device="cpu").rule
+        learners_ = [
+            PlainLearner(config(args, 1, "cpu"), rule) for _ in range(min(learners, args.plain_learners))
+        ]
 
         def run(steps):
             for _ in range(steps):
                 for one in learners_:
                     one.step()
 
-        return run, None, len(learners_)
-    trainer = library_trainer(args, learners)
+        return run, None, len(learners_), "cpu"
     if impl == "b":
+        trainer, compile_s = library_trainer(args, learners), None
+    else:
+        _, cold = compiled_trainer(args, learners)
+        trainer, warm = compiled_trainer(args, learners)  # timed: the second, fresh Trainer
+        compile_s = (cold, warm)
 
-        def run(steps):
-            for _ in range(steps):
-                trainer.learn_step()
+    def run(steps):
+        for _ in range(steps):
+            trainer.learn_step()
 
-        return run, None, learners
-    fused = FusedTrainer(trainer, compile=impl in "de", unroll=args.unroll if impl == "e" else 1)
-    t = time.perf_counter()
-    fused.learn(fused.unroll)  # compiles (d)
-    compile_s = time.perf_counter() - t if impl in "de" else None
-    return fused.learn, compile_s, learners
+    return run, compile_s, learners, args.device
 
 
 def measure(impl: str, args, learners: int) -> dict:
-    run, compile_s, stepped = make_runner(impl, args, learners)
-    unroll = args.unroll if impl == "e" else 1
-    run(unroll)  # warm-up
+    run, compile_s, stepped, device = make_runner(impl, args, learners)
+    run(2)  # warm-up (eager: first-call allocations; compiled: the first calls after compiling)
+    sync(device)
     t = time.perf_counter()
-    run(unroll)
-    once = max(time.perf_counter() - t, 1e-6) / unroll
-    steps = max(unroll, round(args.seconds / once / unroll) * unroll)
+    run(1)
+    sync(device)
+    once = max(time.perf_counter() - t, 1e-6)
+    steps = max(1, round(args.seconds / once))
     wall, cpu = [], []
     for _ in range(args.repeats):
+        sync(device)
         t, c = time.perf_counter(), time.process_time()
         run(steps)
+        sync(device)
         wall.append((time.perf_counter() - t) / steps)
         cpu.append((time.process_time() - c) / steps)
     per_step = statistics.median(wall)
     return {
         "rate": stepped / per_step,
         "cpu_rate": stepped / statistics.median(cpu),
-        "ms_per_step": per_step * 1e3 * (learners / stepped),
+        "ms_per_step": per_step * 1e3 * (learners / stepped),  # one step of all ``learners``
         "compile_s": compile_s,
         "steps": steps,
     }
@@ -262,10 +331,16 @@ def fmt_rate(r: float) -> str:
     return f"{r / 1e6:.2f} M" if r >= 1e6 else f"{r / 1e3:.1f} k" if r >= 1e3 else f"{r:.0f}"
 
 
+def fmt_ratio(x: float) -> str:
+    return f" ({x:.0f}x)" if x >= 10 else f" ({x:.2g}x)"
+
+
 def table(results: dict, sizes: list[int], key: str) -> list[str]:
     head = "| implementation | " + " | ".join(f"N={n}" for n in sizes) + " |"
     lines = [head, "|" + " --- |" * (len(sizes) + 1)]
     for impl, label in IMPLEMENTATIONS.items():
+        if not any((impl, n) in results for n in sizes):
+            continue
         cells = []
         for n in sizes:
             r = results.get((impl, n))
@@ -273,21 +348,50 @@ def table(results: dict, sizes: list[int], key: str) -> list[str]:
                 cells.append("-")
                 continue
             base = results.get(("a", n))
-            ratio = f" ({r[key] / base[key]:.0f}x)" if base and impl != "a" else ""
-            cells.append(fmt_rate(r[key]) + ratio)
+            ratio = ""
+            if base and impl != "a":
+                ratio = fmt_ratio(base[key] / r[key] if key == "ms_per_step" else r[key] / base[key])
+            cells.append((f"{r[key]:.4f}" if key == "ms_per_step" else fmt_rate(r[key])) + ratio)
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
 
 
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "?"
+
+
+def fmt_load(load: tuple[float, float, float]) -> str:
+    return "/".join(f"{v:.2f}" for v in load)
+
+
+def machine_line(args, load_start, load_end=None) -> str:
+    device = args.device
+    if device == "cuda":
+        device += f" ({torch.cuda.get_device_name()}; (a) on the CPU)"
+    end = f", {fmt_load(load_end)} at end" if load_end is not None else ""
+    return (
+        f"Machine: {cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+        f"torch {torch.__version__}, {args.threads} torch thread(s), device {device}; load average "
+        f"(1/5/15 min) {fmt_load(load_start)} at start{end}"
+    )
+
+
 # --- memory: peak RSS of long runs, each in a fresh process ----------------------------------------
 def memory_child(args) -> None:
-    trainer = library_trainer(args, args.learners_memory)
-    fused = FusedTrainer(trainer, compile=True, unroll=args.unroll)
-    fused.learn(args.unroll)
+    trainer = library_trainer(args, args.learners_memory, compile=True)
+    trainer.warm_up(learn=True)
     after_compile = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    steps = round(args.child_seconds / trainer.plant.tau / args.unroll) * args.unroll
+    steps = round(args.child_seconds / trainer.rule.plant.tau)
     t = time.perf_counter()
-    fused.learn(steps)
+    for _ in range(steps):
+        trainer.learn_step()
+    sync(args.device)
     wall = time.perf_counter() - t
     with open("/proc/self/statm") as f:
         rss_now = int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
@@ -296,9 +400,10 @@ def memory_child(args) -> None:
 
 
 def memory(args) -> None:
+    load_start = os.getloadavg()
     print(
-        f"## Peak RSS, fused compiled ({args.unroll} steps/call), learners={args.learners_memory}, "
-        f"threads={args.threads} (a fresh process per case)\n"
+        f"## Peak RSS, engine compiled (one step per call), learners={args.learners_memory}, "
+        f"threads={args.threads}, device {args.device} (a fresh process per case)\n"
     )
     print("| learning (plant time) | steps | wall s | peak RSS after compile | peak RSS | RSS at end |")
     print("| --- | --- | --- | --- | --- | --- |")
@@ -307,7 +412,7 @@ def memory(args) -> None:
     # children then load the compiled step from the cache they share
     for seconds in (0.0, 30.0, 300.0):
         cmd = [sys.executable, __file__, "--memory-child", str(seconds), "--threads", str(args.threads)]
-        cmd += ["--unroll", str(args.unroll), "--warm-cache"]  # the children share this process's cache
+        cmd += ["--warm-cache"]  # the children share this process's cache
         cmd += ["--device", args.device, "--learners-memory", str(args.learners_memory)]
         cmd += ["--critic", args.critic] if args.critic else []
         cmd += ["--actor", args.actor] if args.actor else []
@@ -321,30 +426,45 @@ def memory(args) -> None:
     growth = peaks[1] / peaks[0] - 1
     verdict = "within" if abs(growth) <= 0.10 else "NOT within"
     print(f"\npeak RSS 300 s vs 30 s: {100 * growth:+.1f}% ({verdict} 10%)")
+    print(f"\n{machine_line(args, load_start, os.getloadavg())}")
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="3 repeats of ~0.2 s, learners 1, 256, 4096")
     p.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1)")
-    p.add_argument("--critic", default=None, help="critic model (default: the default config's)")
-    p.add_argument("--actor", default=None, help="action model (default: the default config's)")
-    p.add_argument("--device", default="cpu")
+    p.add_argument(
+        "--critic",
+        default=None,
+        help="a critic group of conf/critic/, e.g. mlp (default: the default config's)",
+    )
+    p.add_argument(
+        "--actor",
+        default=None,
+        help="an actor group of conf/actor/, e.g. greedy (default: the default config's)",
+    )
+    p.add_argument("--device", default="cpu", choices=("cpu", "cuda"))
     p.add_argument("--learners", type=int, nargs="+", default=None, help="default 1 256 4096 65536")
-    p.add_argument("--impl", default="abcde", help="which to run: a-d, and e for (d) unrolled")
+    p.add_argument("--impl", default="abc", help="which to run: any of a, b, c (default abc)")
     p.add_argument("--repeats", type=int, default=None, help="timed repeats (default 5, quick 3)")
     p.add_argument("--seconds", type=float, default=None, help="target seconds per repeat")
-    p.add_argument("--unroll", type=int, default=2, help="steps per compiled call of the unrolled (d)")
     p.add_argument("--plain-learners", type=int, default=64, help="(a) is measured on at most this many")
     p.add_argument("--memory", action="store_true", help="peak RSS for 30 s and 300 s of learning")
     p.add_argument("--learners-memory", type=int, default=4096)
     p.add_argument(
-        "--warm-cache", action="store_true", help="reuse inductor's cache (compile times then lie)"
+        "--warm-cache", action="store_true", help="reuse inductor's cache (cold compile times then lie)"
     )
     p.add_argument("--memory-child", type=float, default=None, dest="child_seconds", help=argparse.SUPPRESS)
     args = p.parse_args()
+    unknown = sorted(set(args.impl) - set(IMPLEMENTATIONS))
+    if unknown or not args.impl:
+        p.error(
+            f"--impl {args.impl!r}: allowed letters {sorted(IMPLEMENTATIONS)} (a plain, b eager, c compiled)"
+        )
+    if args.device == "cuda" and not torch.cuda.is_available():
+        print("bench_learn: --device cuda asked for, but CUDA is not available here; skipped.")
+        return
     torch.set_num_threads(args.threads)
-    IMPLEMENTATIONS["e"] = f"(d) fused compiled, {args.unroll} steps/call"
     if args.child_seconds is not None:
         return memory_child(args)
     if args.memory:
@@ -352,39 +472,53 @@ def main() -> None:
     sizes = args.learners or ([1, 256, 4096] if args.quick else [1, 256, 4096, 65536])
     args.repeats = args.repeats or (3 if args.quick else 5)
     args.seconds = args.seconds or (0.2 if args.quick else 0.5)
+    impls = [i for i in IMPLEMENTATIONS if i in args.impl]
     cfg = config(args, 1)
-    print(
-        f"# bench_learn: critic={cfg.critic.name} actor={cfg.actor.name} dtype={cfg.dtype} "
-        f"device={args.device} threads={args.threads} torch={torch.__version__} "
-        f"unrolled (d): {args.unroll} steps/call"
-    )
-    print(
-        f"# load average at start: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} CPUs\n"
-    )
+    load_start = os.getloadavg()
+    print(f"# bench_learn: {machine_line(args, load_start)}", file=sys.stderr)
     results = {}
     for n in sizes:
-        for impl in args.impl:
+        for impl in impls:
             results[(impl, n)] = r = measure(impl, args, n)
-            extra = f", compile {r['compile_s']:.1f} s" if r["compile_s"] is not None else ""
+            extra = ""
+            if r["compile_s"] is not None:
+                extra = ", compile {:.1f} s cold, {:.1f} s warm".format(*r["compile_s"])
             print(
-                f"  {IMPLEMENTATIONS[impl]:32s} N={n:6d}: {fmt_rate(r['rate'])} learner-steps/s{extra}",
+                f"  {IMPLEMENTATIONS[impl]:32s} N={n:6d}: {fmt_rate(r['rate'])} learner-steps/s, "
+                f"{r['ms_per_step']:.4f} ms/step{extra}",
                 file=sys.stderr,
+                flush=True,
             )
+    load_end = os.getloadavg()
+    cache = "reused (--warm-cache)" if "--warm-cache" in sys.argv else "fresh"
+    print(f"# bench_learn: {model_names(cfg)}, dtype {cfg.dtype}\n")
+    print(machine_line(args, load_start, load_end) + "  ")
+    print(
+        f"Repeats: {args.repeats} of ~{args.seconds:g} s after a warm-up, medians; (a) on at most "
+        f"{args.plain_learners} learners; inductor cache: {cache}.\n"
+    )
     print("## Learner steps per second (wall clock, median; ratio to (a))\n")
     print("\n".join(table(results, sizes, "rate")))
     print("\n## The same from process CPU time (less sensitive to other jobs on the machine)\n")
     print("\n".join(table(results, sizes, "cpu_rate")))
-    if 1 in sizes:
-        print("\n## ms per step at learners=1 (wall, median)\n")
-        for impl, label in IMPLEMENTATIONS.items():
-            if (impl, 1) in results:
-                print(f"- {label}: {results[(impl, 1)]['ms_per_step']:.4f} ms")
-    for impl in "de":
-        compiled = [(n, r["compile_s"]) for (i, n), r in results.items() if i == impl]
-        if compiled:
-            print(f"\n## Compile time of {IMPLEMENTATIONS[impl]} (first call, per number of learners)\n")
-            print(", ".join(f"N={n}: {s:.1f} s" for n, s in compiled))
-    print(f"\n# load average at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print("\n## ms per step of all N learners (wall, median; (a) scaled to N; speed-up over (a))\n")
+    print("\n".join(table(results, sizes, "ms_per_step")))
+    compiled = [(n, r["compile_s"]) for (i, n), r in results.items() if i == "c"]
+    if compiled:
+        print(f"\n## Compile time of {IMPLEMENTATIONS['c']}, s (first call; not in the rates above)\n")
+        print(
+            "| learners | cold: first compile of the shape | warm: again, fresh Trainer, after dynamo reset |"
+        )
+        print("| --- | --- | --- |")
+        for n, (cold, warm) in compiled:
+            print(f"| {n} | {cold:.1f} | {warm:.1f} |")
+        if "--warm-cache" in sys.argv:
+            print("\n(--warm-cache: inductor's cache was reused, so 'cold' is not cold.)")
+        elif len(compiled) > 1:
+            print(
+                "\n(Only the first shape's cold compile also pays this process's one-time compiler start-up; "
+                "later shapes may reuse the kernels they share.)"
+            )
 
 
 if __name__ == "__main__":

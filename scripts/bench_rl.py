@@ -13,8 +13,8 @@ are neither counted as training steps nor as training wall time (both are report
 
 - ``slvsc`` (this method): the project's default ``Config()`` (plus ``--override key=value``) with
   ``seed=s``, ``learners=1``, trained online by the library's ``Trainer`` (failures restart the plant),
-  stepped by ``--engine`` (default ``fused``: closed-form gradients, the same plant-step counts as
-  ``autograd``, a fraction of its wall time; ``fused_compiled`` would count compile time as training);
+  stepped by ``--compile`` (default ``always``: the step ``torch.compile``'d whole; its compile time is
+  measured before learning starts and reported apart from the training wall time; ``never``: eager);
   every 1 s of plant time (50 steps) a frozen copy of the weights takes the test (and, for information
   only, the initial weights take it once before learning). Its plant steps are the
   learning steps so far, failures included. It may keep learning past ``learn_s`` (30 s) up to
@@ -27,14 +27,16 @@ are neither counted as training steps nor as training wall time (both are report
 
 Medians count a failure as worse than every success (as +inf); a median that lands on a failure is
 printed as ``> x``, with x its lower bound (the steps or wall time spent up to the cap). Ratios against
-``slvsc`` are then bounds as well.
+``slvsc`` are then bounds as well. For some seeds this method's initial weights already pass (it is
+then counted at its first check); the summary also gives the step ratios over only the seeds where
+they do not (``untrained_passes=False``), so that those seeds do not flatter it.
 
 Usage::
 
     python scripts/bench_rl.py                     # 10 seeds (0..9), all three methods
     python scripts/bench_rl.py --quick             # a smoke run (2 seeds, short tests; not the benchmark)
     python scripts/bench_rl.py --methods slvsc --override lr_actor=0.01 --seeds 3
-    python scripts/bench_rl.py --methods slvsc --engine autograd   # this method without FusedTrainer
+    python scripts/bench_rl.py --methods slvsc --compile never     # this method's eager step
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -58,11 +61,11 @@ import yaml
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of  # noqa: E402
-from slvsc_torch.config import ENGINES, Config, ConfigError, to_dict, validate  # noqa: E402
+from slvsc_torch.config import Config, ConfigError, to_dict, validate  # noqa: E402
 from slvsc_torch.control.controller import FrozenController  # noqa: E402
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole  # noqa: E402
 from slvsc_torch.rng import STREAM_EVAL, random_states  # noqa: E402
-from slvsc_torch.runner import with_engine  # noqa: E402
+from slvsc_torch.runner import use_compile  # noqa: E402
 
 METHODS = ("slvsc", "ppo", "dqn")
 EVAL_SEED = 20120  # the test starts' seed: fixed, apart from every training seed
@@ -112,6 +115,7 @@ class RunResult:
     train_wall_s: float  # training wall time up to then, test episodes excluded
     test_wall_s: float  # wall time of all test episodes run
     checks: int
+    compile_s: float = 0.0  # compiling the learning step before training (slvsc, --compile always)
     extra: dict = field(default_factory=dict)
 
 
@@ -119,12 +123,13 @@ class RunResult:
 class HoldTest:
     """Does a deterministic controller survive ``episode_s`` in every one of ``episodes`` fresh starts?
 
-    Runs the episodes as one batch on a float64 ``CartPole`` with the adapter's settings and limits
-    (``|theta| > 12 deg`` or ``|y| > 2.4 m`` fails), stopping at the first failure.
+    Runs the episodes as one batch of float64 states on ``plant`` (the config's cart-pole, as the
+    adapter builds it) with the adapter's limits (``|theta| > 12 deg`` or ``|y| > 2.4 m`` fails),
+    stopping at the first failure. ``force``: the magnitude of the two discrete actions.
     """
 
-    def __init__(self, plant_kwargs: dict, seed_index: int, episodes: int, episode_s: float) -> None:
-        self.plant = CartPole(**plant_kwargs)
+    def __init__(self, plant, force: float, seed_index: int, episodes: int, episode_s: float) -> None:
+        self.plant, self.force = plant, float(force)
         ids = torch.tensor([seed_index])
         self.starts = rng_states(ids, torch.arange(episodes))
         self.steps = int(round(episode_s / self.plant.tau))
@@ -146,19 +151,24 @@ def rng_states(ids: torch.Tensor, counter: torch.Tensor) -> torch.Tensor:
 
 
 # --- this method ---------------------------------------------------------------------------------
-def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float, engine: str = "fused") -> RunResult:
+def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float, compile: str = "always") -> RunResult:
     data = copy.deepcopy(cfg_data)
-    data.update(seed=seed, learners=1, engine=engine)
+    data.update(seed=seed, learners=1, compile=compile)
     cfg = validate(data)
     plant = build_plant(cfg)
-    trainer = with_engine(cfg, build_trainer(cfg, plant, build_controller(cfg)))  # Trainer or FusedTrainer
-    dtype = dtype_of(cfg)
     every = max(1, int(round(OURS_CHECK_S / plant.tau)))
     cap = int(round(cap_s / plant.tau))
     learn_steps = int(round(cfg.learn_s / plant.tau))
+    compiled = use_compile(cfg, cap)
+    # every seed's Trainer is a new trace: without the reset dynamo would count the seeds as recompiles
+    # of one code object and refuse past its recompile_limit (8; fullgraph=True makes that an error)
+    torch._dynamo.reset()
+    trainer = build_trainer(cfg, plant, build_controller(cfg), compile=compiled)
+    trainer.warm_up(learn=cfg.learning)  # the compile, timed by the trainer: not training wall time
+    dtype = dtype_of(cfg)
 
     def frozen_test() -> bool:
-        frozen = FrozenController(trainer.controller.select(0))  # FusedTrainer: synced weights
+        frozen = FrozenController(trainer.write_back().select(0))
         return test(lambda x: frozen(x.to(dtype)).to(torch.float64))
 
     untrained_passes = frozen_test()  # not a checkpoint: shows what the initial weights already do
@@ -182,12 +192,13 @@ def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float, engine: s
         train_wall,
         test_wall,
         checks,
+        trainer.compile_s,
         {
             "learning_failures": int(trainer.failures[0]),
             "within_learn_s": passed and trainer.step_count <= learn_steps,
             "untrained_passes": untrained_passes,
             "cap_steps": cap,
-            "engine": engine,
+            "compiled": compiled,
         },
     )
 
@@ -249,7 +260,7 @@ def run_sb3(algo: str, seed: int, plant_kwargs: dict, test: HoldTest, every: int
             t = time.perf_counter()
             n = self.model.num_timesteps
             self.last = (n, t - self.t0 - self.test_wall, clock["env_s"])
-            force = test.plant.force_mag
+            force = test.force
 
             def act(x):
                 a, _ = self.model.predict(x.numpy().astype(np.float32), deterministic=True)
@@ -278,15 +289,21 @@ def run_sb3(algo: str, seed: int, plant_kwargs: dict, test: HoldTest, every: int
     env.close()
     passed = cb.passed_at is not None
     steps, wall, env_s = cb.passed_at if passed else cb.last
-    return RunResult(algo, seed, passed, steps, wall, cb.test_wall, cb.checks, {"env_step_s": env_s})
+    return RunResult(algo, seed, passed, steps, wall, cb.test_wall, cb.checks, extra={"env_step_s": env_s})
 
 
 # --- summary -------------------------------------------------------------------------------------
-def censored_median(runs: list[RunResult], key: str) -> tuple[float, bool]:
-    """Median with failures ranked after every success; ``True`` if it lands on a failure (a bound)."""
-    ordered = sorted(runs, key=lambda r: (not r.success, getattr(r, key)))
+def censored_median(runs: list[RunResult], key: str | Callable[[RunResult], float]) -> tuple[float, bool]:
+    """Median of a field (or of ``key(run)``) with failures ranked after every success; ``True`` if it
+    lands on a failure (then a bound)."""
+    value = (lambda r: getattr(r, key)) if isinstance(key, str) else key
+    ordered = sorted(runs, key=lambda r: (not r.success, value(r)))
     lo, hi = ordered[(len(ordered) - 1) // 2], ordered[len(ordered) // 2]
-    return (getattr(lo, key) + getattr(hi, key)) / 2.0, not (lo.success and hi.success)
+    return (value(lo) + value(hi)) / 2.0, not (lo.success and hi.success)
+
+
+def with_compile(r: RunResult) -> float:
+    return r.train_wall_s + r.compile_s
 
 
 def fmt(value: float, censored: bool = False, digits: int = 0) -> str:
@@ -305,8 +322,9 @@ def fmt_ratio(num: tuple[float, bool], den: tuple[float, bool]) -> str:
 def summarize(results: list[RunResult], methods: list[str]) -> tuple[str, dict]:
     rows = [
         "| method | passed | plant steps, median | steps, min-max | train wall s, median | wall s, min-max "
-        "| test wall s, median | env.step s, median | steps / slvsc | wall / slvsc |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| compile s, median | train wall + compile s, median | test wall s, median | env.step s, median "
+        "| steps / slvsc | wall / slvsc | wall + compile / slvsc |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     stats: dict = {}
     for m in methods:
@@ -315,7 +333,9 @@ def summarize(results: list[RunResult], methods: list[str]) -> tuple[str, dict]:
             continue
         ok = [r for r in runs if r.success]
         s_med, w_med = censored_median(runs, "steps"), censored_median(runs, "train_wall_s")
-        stats[m] = {"steps": s_med, "wall": w_med}
+        wc_med = censored_median(runs, with_compile)
+        c_med = statistics.median(r.compile_s for r in runs)
+        stats[m] = {"steps": s_med, "wall": w_med, "wall_with_compile": wc_med, "compile_s": c_med}
         if ok:
             s_rng = f"{min(r.steps for r in ok):,}-{max(r.steps for r in ok):,}"
             w_rng = f"{min(r.train_wall_s for r in ok):.2f}-{max(r.train_wall_s for r in ok):.2f}"
@@ -328,28 +348,60 @@ def summarize(results: list[RunResult], methods: list[str]) -> tuple[str, dict]:
             within = sum(bool(r.extra.get("within_learn_s")) for r in runs)
             untrained = sum(bool(r.extra.get("untrained_passes")) for r in runs)
             passed += f" ({within} within learn_s; initial weights pass: {untrained})"
-        ratio_s = ratio_w = "1.0x" if m == "slvsc" else "-"
+        ratio_s = ratio_w = ratio_wc = "1.0x" if m == "slvsc" else "-"
         if m != "slvsc" and "slvsc" in stats:
             ratio_s = fmt_ratio(s_med, stats["slvsc"]["steps"])
             ratio_w = fmt_ratio(w_med, stats["slvsc"]["wall"])
-        stats[m].update(ratio_steps=ratio_s, ratio_wall=ratio_w, passed=passed)
+            ratio_wc = fmt_ratio(wc_med, stats["slvsc"]["wall_with_compile"])
+        stats[m].update(
+            ratio_steps=ratio_s, ratio_wall=ratio_w, ratio_wall_with_compile=ratio_wc, passed=passed
+        )
         rows.append(
-            f"| {m} | {passed} | {fmt(*s_med)} | {s_rng} | {fmt(*w_med, digits=2)} | {w_rng} | "
-            f"{statistics.median(r.test_wall_s for r in runs):.2f} | {env_col} | {ratio_s} | {ratio_w} |"
+            f"| {m} | {passed} | {fmt(*s_med)} | {s_rng} | {fmt(*w_med, digits=2)} | {w_rng} | {c_med:.2f} | "
+            f"{fmt(*wc_med, digits=2)} | {statistics.median(r.test_wall_s for r in runs):.2f} | {env_col} | "
+            f"{ratio_s} | {ratio_w} | {ratio_wc} |"
         )
     return "\n".join(rows), stats
 
 
+def step_ratios(results: list[RunResult], methods: list[str]) -> tuple[list[str], dict]:
+    """Plant steps, median of the other method over median of this one, over all seeds and over only
+    the seeds where this method's initial weights fail the first test (there it is counted at its
+    first check without having learned anything)."""
+    ours = {r.seed: r for r in results if r.method == "slvsc"}
+    hard = sorted(s for s, r in ours.items() if not r.extra.get("untrained_passes"))
+    lines, out = [], {"seeds_untrained_fails": hard}
+    for m in methods:
+        if m == "slvsc" or not ours:
+            continue
+        theirs = [r for r in results if r.method == m and r.seed in ours]
+        if not theirs:
+            continue
+        every = fmt_ratio(censored_median(theirs, "steps"), censored_median(list(ours.values()), "steps"))
+        sub = [r for r in theirs if r.seed in hard]
+        if sub:
+            ours_sub = [ours[s] for s in hard if any(r.seed == s for r in sub)]
+            only = fmt_ratio(censored_median(sub, "steps"), censored_median(ours_sub, "steps"))
+        else:
+            only = "n/a (no such seed)"
+        out[m] = {"all_seeds": every, "untrained_fails": only}
+        lines.append(
+            f"- Plant steps, {m.upper()} / slvsc (ratio of the medians): all {len(theirs)} seeds {every}; "
+            f"the {len(sub)} seed(s) where slvsc's initial weights fail the first test {only}"
+        )
+    return lines, out
+
+
 def per_run_table(results: list[RunResult]) -> str:
     rows = [
-        "| method | seed | passed | plant steps | train wall s | test wall s | checks | notes |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| method | seed | passed | plant steps | train wall s | compile s | test wall s | checks | notes |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in results:
         notes = ", ".join(f"{k}={v:.2f}" if isinstance(v, float) else f"{k}={v}" for k, v in r.extra.items())
         rows.append(
             f"| {r.method} | {r.seed} | {'yes' if r.success else 'no'} | {r.steps:,} | {r.train_wall_s:.2f} "
-            f"| {r.test_wall_s:.2f} | {r.checks} | {notes} |"
+            f"| {r.compile_s:.2f} | {r.test_wall_s:.2f} | {r.checks} | {notes} |"
         )
     return "\n".join(rows)
 
@@ -363,8 +415,8 @@ def parse_overrides(items: list[str]) -> dict:
             raise ConfigError(f"override {item!r} is not key=value")
         if key in ("seed", "learners"):
             raise ConfigError(f"{key} is set by the benchmark (seed=0..N-1, learners=1); use --seeds")
-        if key == "engine":
-            raise ConfigError("engine is set by --engine")
+        if key == "compile":
+            raise ConfigError("compile is set by --compile (never or always)")
         node = data
         *head, last = key.split(".")
         for part in head:
@@ -422,7 +474,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("--quick", action="store_true", help="smoke run: 2 seeds, 5-s tests, small budgets")
     ap.add_argument(
-        "--engine", default="fused", choices=ENGINES, help="slvsc: the learning step's engine (fused)"
+        "--compile",
+        default="always",
+        choices=("never", "always"),
+        help="slvsc: torch.compile the learning step (default always; its compile time is reported apart)",
     )
     ap.add_argument("--cap-s", type=float, default=300.0, help="slvsc: plant time cap, s (default 300)")
     ap.add_argument("--check-every", type=int, default=1024, help="SB3: env steps between tests (1024)")
@@ -443,20 +498,24 @@ def main(argv: list[str] | None = None) -> int:
     budget = None
     if args.quick:
         args.cap_s, args.episode_s, budget = min(args.cap_s, 20.0), min(args.episode_s, 5.0), 4096
-    if cfg_data["plant"]["name"] != "cartpole":
-        ap.error("the benchmark needs plant.name=cartpole (the Gymnasium adapter wraps the cart-pole)")
-    plant_kwargs = {k: v for k, v in cfg_data["plant"].items() if k != "name"}
+    # the test's plant and the environment's two forces: this method's, from the built objects
+    base_cfg = validate(cfg_data)
+    test_plant = build_plant(base_cfg)
+    if not isinstance(test_plant, CartPole):
+        ap.error("the benchmark needs the cart-pole plant (the Gymnasium adapter wraps the cart-pole)")
+    plant_kwargs = {k: v for k, v in cfg_data["plant"].items() if k not in ("name", "_target_")}
+    force = build_controller(base_cfg, n_learners=1, init=False).output_map.limits[0]
     notes = machine_notes()
     load_start = os.getloadavg()
     print(f"# bench_rl: methods={methods} seeds={seeds} overrides={args.override}", file=sys.stderr)
 
     results: list[RunResult] = []
     for seed in seeds:  # methods interleaved per seed, so that drifting machine load hits all alike
-        test = HoldTest(plant_kwargs, seed, args.episodes, args.episode_s)
+        test = HoldTest(test_plant, force, seed, args.episodes, args.episode_s)
         for m in methods:
             t = time.perf_counter()
             if m == "slvsc":
-                r = run_slvsc(cfg_data, seed, test, args.cap_s, args.engine)
+                r = run_slvsc(cfg_data, seed, test, args.cap_s, args.compile)
             else:
                 r = run_sb3(m, seed, plant_kwargs, test, args.check_every, budget)
             results.append(r)
@@ -470,6 +529,7 @@ def main(argv: list[str] | None = None) -> int:
     load_end = os.getloadavg()
 
     table, stats = summarize(results, methods)
+    fairness, stats["step_ratios"] = step_ratios(results, methods)
     cmd = "python " + " ".join([sys.argv[0], *(argv if argv is not None else sys.argv[1:])])
     print(f"\n## Plant steps and wall time to a controller that holds the pole {args.episode_s:g} s\n")
     if args.quick:
@@ -484,7 +544,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"Criterion: first checkpoint whose deterministic controller survives {args.episode_s:g} s in each "
         f"of {args.episodes} test episodes from theta0 ~ U[-0.1, 0.1] (starts fixed per seed, shared by all "
-        f"methods). slvsc: seeds {seeds} with learners=1, engine={args.engine}, test every "
+        f"methods). slvsc: seeds {seeds} with learners=1, compile={args.compile}, test every "
         f"{OURS_CHECK_S:g} s of plant time, cap {args.cap_s:g} s. SB3: RL Zoo CartPole-v1 hyperparameters, "
         f"test every >= {args.check_every} env "
         f"steps, budget = the Zoo's n_timesteps{' (capped at 4096 by --quick)' if budget else ''}.\n"
@@ -493,15 +553,20 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "\nMedians rank a run that never passed after every success; '> x' is a median that lands on "
         "such a run (x: its steps or training wall time up to the cap); min-max are over the runs that "
-        "passed. Wall times exclude the tests and model construction; "
-        "env.step s is the part of the SB3 training wall time spent inside the environment.\n"
+        "passed. Wall times exclude the tests and model construction; the compile of this method's "
+        "learning step (--compile always, before its first step) is given apart and then counted in "
+        "'train wall + compile'; env.step s is the part of the SB3 training wall time spent inside the "
+        "environment.\n"
     )
+    if fairness:
+        print("\n".join(fairness) + "\n")
     for m in ("ppo", "dqn"):
         if m in stats and "slvsc" in stats:
             print(
                 f"- Target vs {m.upper()}: >= 20x fewer plant steps: {verdict(stats[m]['ratio_steps'])} "
                 f"({stats[m]['ratio_steps']}); >= 20x less wall time: {verdict(stats[m]['ratio_wall'])} "
-                f"({stats[m]['ratio_wall']})"
+                f"({stats[m]['ratio_wall']}; counting the compile: "
+                f"{verdict(stats[m]['ratio_wall_with_compile'])}, {stats[m]['ratio_wall_with_compile']})"
             )
     print("\n### Per run\n")
     print(per_run_table(results))
