@@ -120,6 +120,7 @@ import sys, warnings
 import gymnasium, slvsc_torch.envs
 from gymnasium.utils.env_checker import check_env
 assert "slvsc_torch.envs.gym_cartpole" not in sys.modules  # registration names the entry point only
+assert "slvsc_torch.envs.plant_env" not in sys.modules
 env = gymnasium.make("slvsc_torch/CartPole-v0")
 assert env.spec.max_episode_steps == 500 and type(env.unwrapped).__name__ == "CartPoleEnv"
 check_env(env.unwrapped, skip_render_check=True)
@@ -155,5 +156,146 @@ except ImportError as exc:
     assert "pip install gymnasium" in str(exc)
 else:
     raise AssertionError("CartPoleEnv without gymnasium")
+try:
+    envs.PlantEnv
+except ImportError as exc:
+    assert "pip install gymnasium" in str(exc)
+else:
+    raise AssertionError("PlantEnv without gymnasium")
 """
     )
+
+
+# --- PlantEnv: the adapter reads only the plant's spec ------------------------------------------
+from slvsc_torch.envs import PlantEnv, env_id  # noqa: E402
+from slvsc_torch.plants import EulerLagrangePlant  # noqa: E402
+
+
+class TwoMasses(EulerLagrangePlant):
+    """Two unit masses on springs, each pushed by its own actuator (n = m = 2):
+    D = diag(m1, m2), C = diag(b, b), phi = k q, u = a."""
+
+    n_coords = 2
+    state_names = ("q1", "q2", "q1_dot", "q2_dot")
+    input_limits = (2.0, 3.0)
+    failure_limits = (1.0, 1.0, None, None)
+    init_half_width = (0.3, 0.3, 0.0, 0.0)
+    target_band = (0.2, None)
+
+    def __init__(self, m1=1.0, m2=1.0, b=0.1, k=1.0, **kwargs):
+        super().__init__(**kwargs)
+        self.m1, self.m2, self.b, self.k = m1, m2, b, k
+        self.check_spec()
+
+    @property
+    def input_matrix(self):
+        return torch.eye(2, dtype=torch.float64)
+
+    def mass_matrix(self, q):
+        d = torch.tensor([self.m1, self.m2], dtype=q.dtype, device=q.device)
+        return torch.diag_embed(d.expand_as(q))
+
+    def coriolis_matrix(self, q, qd):
+        return torch.diag_embed(torch.full_like(qd, self.b))
+
+    def potential_forces(self, q):
+        return self.k * q
+
+
+def test_plant_env_of_a_two_actuator_plant_passes_both_env_checkers():
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for env in (PlantEnv(TwoMasses()), PlantEnv(TwoMasses, integrator="rk4", m2=1.5)):
+            assert check_env(env, skip_render_check=True) is None
+            sb3_checker.check_env(env)
+    assert [f"{w.category.__name__}: {w.message}" for w in caught] == []
+    env = PlantEnv(TwoMasses())
+    assert env.observation_space.shape == (4,) and env.observation_space.dtype == np.float32
+    assert env.observation_space.high[:2].tolist() == [2.0, 2.0]  # 2x the failure limits
+    assert np.all(env.observation_space.high[2:] == np.finfo(np.float32).max)  # no limit
+
+
+def test_plant_env_actions_are_the_vertices_of_omega_in_product_order():
+    env = PlantEnv(TwoMasses())
+    assert env.action_space == gymnasium.spaces.Discrete(4)
+    assert env.forces.tolist() == [[-2.0, -3.0], [-2.0, 3.0], [2.0, -3.0], [2.0, 3.0]]
+    # the applied force of each action: q'' = u from rest at q = 0 with Euler
+    for action, force in enumerate(env.forces):
+        env.reset(options={"state": [0.0, 0.0, 0.0, 0.0]})
+        env.step(action)
+        assert env.state.tolist() == [0.0, 0.0, *(env.tau * force).tolist()]
+    with pytest.raises(ValueError, match="action"):
+        env.step(4)
+    assert CartPoleEnv().forces.tolist() == [[-10.0], [10.0]]  # m = 1: 0 is -F, 1 is +F
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"integrator": "rk4", "b": 0.5, "k": 3.0}])
+def test_plant_env_step_equals_plant_step_on_the_same_state(kwargs):
+    plant = TwoMasses(**kwargs)
+    env = PlantEnv(TwoMasses(**kwargs))
+    env.reset(options={"state": [0.2, -0.4, 0.5, -0.1]})
+    for action in (3, 0, 1, 2, 2, 1):
+        x = torch.from_numpy(env.state.copy())
+        obs, reward, terminated, truncated, _ = env.step(action)
+        expected = plant.step(x, torch.from_numpy(env.forces[action].copy()))
+        assert env.state.dtype == np.float64
+        assert torch.equal(torch.from_numpy(env.state), expected)
+        assert obs.dtype == np.float32 and np.array_equal(obs, expected.numpy().astype(np.float32))
+        assert (reward, terminated, truncated) == (1.0, False, False)
+
+
+@pytest.mark.parametrize(("index", "limit"), [(0, 1.0), (0, -1.0), (1, 1.0), (1, -1.0)])
+def test_plant_env_terminates_exactly_beyond_a_failure_limit(index, limit):
+    env = PlantEnv(TwoMasses())
+    for value, expected in ((limit, False), (np.nextafter(limit, math.copysign(np.inf, limit)), True)):
+        state = np.zeros(4)
+        state[index] = value
+        env.reset(options={"state": state})
+        obs, reward, terminated, truncated, _ = env.step(0)
+        assert env.state[index] == value  # Euler from zero velocity leaves the positions as they are
+        assert terminated is expected and reward == 1.0 and not truncated
+    env.reset(options={"state": [0.0, 0.0, 40.0, -40.0]})  # velocities have no limit
+    assert env.step(0)[2] is False
+    env.reset(options={"state": [0.0, 0.0, np.nan, 0.0]})
+    assert env.step(0)[2] is True
+
+
+def test_plant_env_starts_seeds_and_truncation_follow_the_spec():
+    env_a, env_b = PlantEnv(TwoMasses()), PlantEnv(TwoMasses())
+    assert np.array_equal(env_a.reset(seed=5)[0], env_b.reset(seed=5)[0])
+    starts = np.array([env_a.reset(seed=s)[0] for s in range(50)])
+    assert np.all(np.abs(starts[:, :2]) <= 0.3) and np.all(starts[:, 2:] == 0)
+    assert len(np.unique(starts[:, 0])) == 50
+    narrow = PlantEnv(TwoMasses(), init_half_width=[0.0, 0.1, 0.0, 0.0]).reset(seed=3)[0]
+    assert narrow[0] == 0 and 0 < abs(narrow[1]) <= 0.1
+    env = PlantEnv(TwoMasses(), max_episode_steps=2)
+    env.reset(seed=0)
+    assert [env.step(3)[2:4] for _ in range(2)] == [(False, False), (False, True)]
+    with pytest.raises(ValueError, match="init_half_width"):
+        PlantEnv(TwoMasses(), init_half_width=[1.5, 0.0, 0.0, 0.0])  # beyond |q1| <= 1
+    with pytest.raises(ValueError, match="init_half_width"):
+        PlantEnv(TwoMasses(), init_half_width=[0.1, 0.1])
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"state": [0.0, 0.0]})
+    with pytest.raises(TypeError, match="instance"):
+        PlantEnv(TwoMasses(), k=2.0)
+
+
+def test_register_gives_every_plants_entry_an_id(monkeypatch):
+    import slvsc_torch.envs as envs
+    import slvsc_torch.plants as plants
+
+    assert envs.env_ids() == {"cartpole": ENV_ID} and env_id(CartPole) == ENV_ID
+    monkeypatch.setitem(plants.PLANTS, "two_masses", TwoMasses)
+    new_id = "slvsc_torch/TwoMasses-v0"
+    assert envs.env_ids()["two_masses"] == new_id
+    try:
+        assert envs.register()
+        env = gymnasium.make(new_id, k=2.0)
+        assert env.spec.max_episode_steps == 500
+        assert type(env.unwrapped) is PlantEnv and isinstance(env.unwrapped.plant, TwoMasses)
+        assert env.unwrapped.plant.k == 2.0
+        assert env.unwrapped.action_space.n == 4
+    finally:
+        gymnasium.registry.pop(new_id, None)
