@@ -1,7 +1,6 @@
 """The online rule of Eq. (15)-(18), checked against oracles written out in this file, and the trial
 mechanics of the learning step (restarts, divergence, independence of learners)."""
 
-
 import numpy as np
 import pytest
 import torch
@@ -26,9 +25,7 @@ FAILED = [False, True, False]
 
 def rule_for(ctrl, **settings) -> ADHDP:
     st = ADHDPSettings(**{"gamma": GAMMA, "lr_critic": LC, "lr_actor": LA, "failure_cost": COST, **settings})
-    return ADHDP(
-        ctrl, CartPole(), st, seed=0, dtype=torch.float64
-    )
+    return ADHDP(ctrl, CartPole(), st, seed=0, dtype=torch.float64)
 
 
 def hand_psi(x) -> np.ndarray:
@@ -95,14 +92,15 @@ def test_a_failed_steps_target_is_exactly_the_failure_cost_and_another_steps_is_
     ctrl = linear_surface_controller()
     rule = rule_for(ctrl)
     x, u, x_next, U, failed = transitions()
-    params = ctrl.parameters_dict()
-    target = rule._target(params["critic"], params["actor"], x_next, U, failed)
+    params, h = ctrl.parameters_dict(), rule.init_state()["hyper"]
+    target = rule._target(h, params["critic"], params["actor"], x_next, U, failed)
     J_next = ctrl.J(x_next, ctrl.act(x_next))
     assert target[1].item() == COST
     assert target[0].item() == U_NEXT[0] + GAMMA * J_next[0].item()
     assert target[2].item() == U_NEXT[2] + GAMMA * J_next[2].item()
-    no_terminal = rule_for(ctrl, failure_cost=None)._target(
-        params["critic"], params["actor"], x_next, U, failed
+    other = rule_for(ctrl, failure_cost=None)
+    no_terminal = other._target(
+        other.init_state()["hyper"], params["critic"], params["actor"], x_next, U, failed
     )
     assert no_terminal[1].item() == U_NEXT[1] + GAMMA * J_next[1].item()
 
@@ -253,9 +251,7 @@ def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
     ctrl = controller(critic, "surface", n=n)
     w0 = ctrl.critic.W.detach().double().clone()
     st = ADHDPSettings(critic_rule="rls", rls_p0=p0, lr_actor=0.0, gamma=0.9, failure_cost=5.0)
-    rule = ADHDP(
-        ctrl, CartPole(), st, seed=0, dtype=torch.float64
-    )
+    rule = ADHDP(ctrl, CartPole(), st, seed=0, dtype=torch.float64)
     state = rule.init_state()
     A = torch.eye(w0.shape[1], dtype=torch.float64).repeat(n, 1, 1) / p0
     b = w0 / p0

@@ -1,12 +1,11 @@
 """The real Hydra configs compose, and every bad value is refused with one line before any work."""
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
-
-import dataclasses
 
 from slvsc_torch.build import build_plant
 from slvsc_torch.config import Config, ConfigError, to_dict, validate

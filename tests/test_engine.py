@@ -31,11 +31,11 @@ CASES = {
     "linear_xu-surface": dict(critic="linear_xu", actor="surface"),
     "quadratic-surface": dict(critic="quadratic", actor="surface"),
     "linear-greedy": dict(critic="linear", actor="greedy"),
-    "residual-cycles": dict(critic="linear", actor="surface", bellman="residual", critic_cycles=2, actor_cycles=3),
+    "residual-cycles": dict(critic="linear", actor="surface", bellman="residual", critic_cycles=2, actor_cycles=3),  # noqa: E501
     "replay": dict(critic="linear", actor="surface", replay=20, replay_batch=6),
     "rls": dict(critic="linear", actor="surface", critic_rule="rls", rls_p0=2.0, rls_forget=0.99),
     "actor-loss-J-explore": dict(critic="mlp", actor="mlp", actor_loss="J", explore=0.2),
-    "hold-on-failure-no-cost": dict(critic="linear", actor="linear", actor_on_failure=False, failure_cost=None),
+    "hold-on-failure-no-cost": dict(critic="linear", actor="linear", actor_on_failure=False, failure_cost=None),  # noqa: E501
     "tanh-output": dict(critic="linear", actor="surface", output="tanh"),
     "identity-gradient": dict(critic="linear", actor="linear", gradient="identity", lr_actor=0.3),
 }  # fmt: skip
@@ -43,21 +43,19 @@ N, STEPS, SEED = 6, 60, 3
 HALF = [0.15, 0.5, 0.3, 0.5]
 
 
-def make_trainer(case: str, dtype=torch.float64, compile=False) -> Trainer:
-    kw = dict(CASES[case])
+def make_trainer(case: str, dtype=torch.float64, compile=False, seed=SEED, **settings) -> Trainer:
+    kw = {**CASES[case], **settings}
     critic, actor = kw.pop("critic"), kw.pop("actor")
     output, gradient = kw.pop("output", "bang_bang"), kw.pop("gradient", "tanh")
     kw.setdefault("failure_cost", 10.0)
     sizes = {"dim": 2, "state_dim": 4, "n_inputs": 1, "centers": 5, "span": 2.5, "hidden": 4}
     c = build_model(CRITICS[critic], N, **sizes)
     a = None if actor == "greedy" else build_model(ACTORS[actor], N, **sizes)
-    c.init_parameters(SEED, torch.arange(N), 100, 0.1)
+    c.init_parameters(seed, torch.arange(N), 100, 0.1)
     if a is not None:
-        a.init_parameters(SEED, torch.arange(N), 200, 0.1)
+        a.init_parameters(seed, torch.arange(N), 200, 0.1)
     ctrl = SelfLearningController(c, a, OutputMap(10.0, output, gradient), 10.0, [2.0, 12.0]).to(dtype)
-    rule = ADHDP(
-        ctrl, CartPole(init_half_width=HALF), ADHDPSettings(**kw), seed=SEED, dtype=dtype
-    )
+    rule = ADHDP(ctrl, CartPole(init_half_width=HALF), ADHDPSettings(**kw), seed=seed, dtype=dtype)
     return Trainer(rule, compile=compile)
 
 

@@ -2,8 +2,9 @@
 
 A learner succeeds when, in every episode, none of the plant's failure limits is crossed (the cart-pole:
 |theta| <= 12 deg, |y| <= 2.4 m, a finite state) and |q_i| <= target_band_i for every checked coordinate
-and all t >= settle_s (the cart-pole: Figure 2's |theta| <= 0.1 rad after the transient; y unchecked). A stub plant replays a scripted state sequence, so every expected value below is known
-before the protocol runs. All numbers are dyadic (exact in float32), so equality is exact.
+and all t >= settle_s (the cart-pole: Figure 2's |theta| <= 0.1 rad after the transient; y unchecked).
+A stub plant replays a scripted state sequence, so every expected value below is known before the
+protocol runs. All numbers are dyadic (exact in float32), so equality is exact.
 """
 
 import math

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import torch
 
+from slvsc_torch.compiling import compile_step
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.evaluation.metrics import wilson_interval
 from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
@@ -84,7 +85,7 @@ def evaluate(
         return x, failed, max_abs
 
     if compile:
-        step = torch.compile(step, fullgraph=True, dynamic=False)
+        step = compile_step(step)
     failed = out_of_bounds(x, limits)
     max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
     traj = [x[0, 0].clone()] if record else None

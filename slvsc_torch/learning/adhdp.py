@@ -62,6 +62,7 @@ BELLMAN = ("semi_gradient", "residual")
 ACTOR_LOSSES = ("half_square", "J")
 CRITIC_RULES = ("sgd", "rls")
 
+HYPER = ("gamma", "lr_critic", "lr_actor", "failure_cost", "explore")  # float settings, state tensors
 State = dict  # {"x", "step", "failures", "diverged", "params": {"critic", "actor"}, ...}
 
 
@@ -148,8 +149,15 @@ class ADHDP:
         """The state before the first step: the controller's weights, fresh plant states."""
         n, st = self.controller.n_learners, self.settings
         zero = torch.zeros((), dtype=torch.long, device=self.device)
+        # the seed is a tensor, not a constant of the compiled graph: every seed runs the same graph
+        seed = torch.tensor(self.seed, dtype=torch.long, device=self.device)
+        # the float settings are tensors too (float64, cast where used, so that their values are the
+        # Python numbers'): a sweep over gamma or the step sizes runs one compiled graph
+        hyper = {k: getattr(st, k) for k in HYPER if getattr(st, k) is not None}
         state = {
-            "x": self.fresh_states(zero),
+            "seed": seed,
+            "hyper": {k: torch.tensor(v, dtype=torch.float64, device=self.device) for k, v in hyper.items()},
+            "x": self.fresh_states(seed, zero),
             "step": zero,
             "failures": torch.zeros(n, dtype=torch.long, device=self.device),
             "diverged": torch.zeros(n, dtype=torch.bool, device=self.device),
@@ -167,10 +175,10 @@ class ADHDP:
             state["P"] = (st.rls_p0 * eye).repeat(n, 1, 1)
         return state
 
-    def fresh_states(self, counter: torch.Tensor) -> torch.Tensor:
+    def fresh_states(self, seed: torch.Tensor, counter: torch.Tensor) -> torch.Tensor:
         """Start (and restart) states, uniform in ``init_half_width``, drawn for (learner, counter)."""
         return rng.random_states(
-            self.seed, self.learner_ids, counter.expand_as(self.learner_ids), self.init_half_width,
+            seed, self.learner_ids, counter.expand_as(self.learner_ids), self.init_half_width,
             rng.STREAM_INIT, self.dtype,
         )  # fmt: skip
 
@@ -194,10 +202,11 @@ class ADHDP:
         ``learn=False`` runs the same step with the weights left as they are (the untrained baseline).
         """
         ctrl, st = self.controller, self.settings
-        params, x, step = state["params"], state["x"], state["step"]
+        params, x, step, seed = state["params"], state["x"], state["step"], state["seed"]
         u = ctrl.act(x, params)
         if st.explore > 0.0:
-            u = torch.where(self._explore_draw(step, u) < st.explore, -u, u)
+            explore = state["hyper"]["explore"].to(u.dtype)
+            u = torch.where(self._explore_draw(seed, step, u) < explore, -u, u)
         x_next = self.plant.step(x, u)
         failed = out_of_bounds(x_next, self.limits)
         x_next = torch.where(x_next.isfinite().all(-1, keepdim=True), x_next, x)
@@ -216,15 +225,15 @@ class ADHDP:
         if self.lazy_restart and not bool(failed.any()):
             new["x"] = x_next
         else:
-            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(new["step"]), x_next)
+            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, new["step"]), x_next)
         return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
 
-    def _explore_draw(self, step: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    def _explore_draw(self, seed: torch.Tensor, step: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """One uniform number per (learner, actuator, step); actuator ``i`` has its own stream."""
         m = u.shape[-1]
         ids = self.learner_ids.view(-1, 1) if m > 1 else self.learner_ids
         streams = rng.STREAM_EXPLORE + 16 * torch.arange(m, device=u.device) if m > 1 else rng.STREAM_EXPLORE
-        draw = rng.uniform(self.seed, ids, step.expand_as(ids), streams, u.dtype)
+        draw = rng.uniform(seed, ids, step.expand_as(ids), streams, u.dtype)
         return draw.view(-1, m)
 
     def update(self, state, x, u, x_next, U_next, failed) -> dict:
@@ -238,46 +247,47 @@ class ADHDP:
             writes = out["writes"] = state["writes"] + 1
         buffer = out.get("buffer")
         pc, pa = dict(state["params"]["critic"]), dict(state["params"]["actor"])
-        diverged = state["diverged"]
+        diverged, h = state["diverged"], state["hyper"]
         if st.critic_rule == "rls":
             pc, out["P"], diverged, J, e_c = self._rls_critic(
-                pc, pa, state["P"], diverged, x, u, x_next, U_next, failed
+                h, pc, pa, state["P"], diverged, x, u, x_next, U_next, failed
             )
         else:
             for cycle in range(st.critic_cycles):
-                batch = self._batch(buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
-                grads, (J, e_c) = grad(self._critic_loss, has_aux=True)(pc, pa, *batch)
-                pc, diverged = self._sgd(pc, grads, st.lr_critic, diverged)
+                batch = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
+                grads, (J, e_c) = grad(self._critic_loss, has_aux=True)(pc, pa, h, *batch)
+                pc, diverged = self._sgd(pc, grads, h["lr_critic"], diverged)
             J, e_c = J[:, 0], e_c[:, 0]
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
             hold = None if st.actor_on_failure else failed
             for cycle in range(st.actor_cycles):
-                bx = self._batch(buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)[0]
+                bx = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)
+                bx = bx[0]
                 grads, J_a = grad(self._actor_loss, has_aux=True)(pa, pc, bx)
-                pa, diverged = self._sgd(pa, grads, st.lr_actor, diverged, hold)
+                pa, diverged = self._sgd(pa, grads, h["lr_actor"], diverged, hold)
                 e_a = J_a[:, 0]
         out["params"] = {"critic": pc, "actor": pa}
         out["diverged"] = diverged
         out["stats"] = {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
         return out
 
-    def _target(self, pc, pa, x_next, U_next, failed) -> torch.Tensor:
+    def _target(self, h, pc, pa, x_next, U_next, failed) -> torch.Tensor:
         """``U_{n+1} + gamma J(x_{n+1}, u_{n+1})``, or ``failure_cost`` where the trial failed."""
         params = {"critic": pc, "actor": pa}
-        target = U_next + self.settings.gamma * self.controller.J(
-            x_next, self.controller.act(x_next, params), params
-        )
+        J_next = self.controller.J(x_next, self.controller.act(x_next, params), params)
+        target = U_next + h["gamma"].to(U_next.dtype) * J_next
         if self.settings.failure_cost is not None:
-            target = torch.where(failed, torch.full_like(target, self.settings.failure_cost), target)
+            target = torch.where(failed, h["failure_cost"].to(target.dtype).expand_as(target), target)
         return target
 
-    def _critic_loss(self, pc, pa, x, u, x_next, U_next, failed):
+    def _critic_loss(self, pc, pa, h, x, u, x_next, U_next, failed):
         """``sum over learners of mean_batch e_c^2 / 2`` (Eq. 15); aux: ``J`` and ``e_c``."""
         if self.settings.bellman == "residual":
-            target = self._target(pc, pa, x_next, U_next, failed)
+            target = self._target(h, pc, pa, x_next, U_next, failed)
         else:
-            target = self._target({k: v.detach() for k, v in pc.items()}, pa, x_next, U_next, failed).detach()
+            held = {k: v.detach() for k, v in pc.items()}
+            target = self._target(h, held, pa, x_next, U_next, failed).detach()
         J = self.controller.J(x, u, {"critic": pc, "actor": pa})
         e_c = J - target
         return 0.5 * (e_c**2).mean(1).sum(), (J.detach(), e_c.detach())
@@ -293,7 +303,8 @@ class ADHDP:
     def _sgd(params, grads, lr, diverged, hold=None):
         """``W <- W - lr dE/dW`` per learner (Eq. 16, 18); learners where ``hold`` is set keep their
         weights, and a learner whose new weights are not finite keeps its old ones and is marked."""
-        keep = (~diverged).to(next(iter(params.values())).dtype)
+        dtype = next(iter(params.values())).dtype
+        keep, lr = (~diverged).to(dtype), lr.to(dtype)
         new = {k: p - lr * grads[k] * _per_learner(keep, p) for k, p in params.items()}
         finite = torch.stack([w.reshape(w.shape[0], -1).isfinite().all(1) for w in new.values()]).all(0)
         if hold is not None:
@@ -313,7 +324,7 @@ class ADHDP:
             for k, v in item.items()
         }
 
-    def _batch(self, buffer, writes, x, u, x_next, U_next, failed, cycle: int):
+    def _batch(self, seed, buffer, writes, x, u, x_next, U_next, failed, cycle: int):
         """The current transition plus ``replay_batch - 1`` replayed ones, shape ``(N, B, ...)``."""
         cur = (x.unsqueeze(1), u.unsqueeze(1), x_next.unsqueeze(1), U_next.unsqueeze(1), failed.unsqueeze(1))
         if self.settings.replay == 0 or self.settings.replay_batch == 1:
@@ -321,7 +332,7 @@ class ADHDP:
         n, b = x.shape[0], self.settings.replay_batch - 1
         filled = torch.clamp(writes, max=self.settings.replay)
         counter = (writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
-        draw = rng.uniform(self.seed, self.learner_ids.view(n, 1), counter, rng.STREAM_REPLAY, torch.float64)
+        draw = rng.uniform(seed, self.learner_ids.view(n, 1), counter, rng.STREAM_REPLAY, torch.float64)
         idx = torch.minimum((draw * filled).long(), filled - 1)
         take = []
         for k in ("x", "u", "x_next", "U_next", "failed"):
@@ -334,7 +345,7 @@ class ADHDP:
         ctrl = self.controller
         return ctrl.critic.phi(ctrl.observe(x, ctrl.critic.obs), u / ctrl.output_map.force(u))
 
-    def _rls_critic(self, pc, pa, P, diverged, x, u, x_next, U_next, failed):
+    def _rls_critic(self, h, pc, pa, P, diverged, x, u, x_next, U_next, failed):
         """One RLS-TD step per learner (``critic_rule="rls"``); returns ``J`` and ``e_c`` (Eq. 15)."""
         st = self.settings
         ((name, W),) = pc.items()
@@ -343,9 +354,9 @@ class ADHDP:
         r = U_next.double()
         if st.failure_cost is not None:  # a failed trial: fixed target, no bootstrap
             fn = torch.where(failed.unsqueeze(-1), torch.zeros_like(fn), fn)
-            r = torch.where(failed, torch.full_like(r, st.failure_cost), r)
+            r = torch.where(failed, h["failure_cost"].expand_as(r), r)
         w = W.double()
-        d = f - st.gamma * fn
+        d = f - h["gamma"] * fn
         Pf = torch.bmm(P, f.unsqueeze(-1)).squeeze(-1)
         dP = torch.bmm(d.unsqueeze(1), P).squeeze(1)
         k = Pf / (st.rls_forget + (d * Pf).sum(-1, keepdim=True))

@@ -11,6 +11,7 @@ import time
 
 import torch
 
+from slvsc_torch.compiling import compile_step
 from slvsc_torch.learning.adhdp import ADHDP
 
 
@@ -19,8 +20,11 @@ class Trainer:
 
     ``compile=True`` runs the step through ``torch.compile(fullgraph=True, dynamic=False)``: one
     graph per (learn or not) and shape, compiled on the first call (its time is ``compile_s``);
-    inductor's on-disk cache makes later runs of the same shape compile in seconds. The numbers are
-    those of the eager step to round-off (tests/test_engine.py).
+    inductor's on-disk cache makes later runs of the same shape compile in seconds. Each step gives
+    the eager step's numbers to round-off (tests/test_engine.py); over many float32 steps a rounding
+    difference can flip a bang-bang decision, so a compiled run and an eager run of the same seed
+    agree in their statistics, not bit for bit (each is bit-for-bit reproducible, and so is a run
+    resumed with the same ``compile``).
     """
 
     def __init__(self, rule: ADHDP, compile: bool = False) -> None:
@@ -55,7 +59,7 @@ class Trainer:
         if fn is None:
             step = self.rule.step
             if self.compiled:
-                fn = torch.compile(lambda s: step(s, learn), fullgraph=True, dynamic=False)
+                fn = compile_step(lambda s: step(s, learn))
                 t0 = time.perf_counter()
                 fn(self.state)  # compile now, result discarded: the step is pure
                 self.compile_s += time.perf_counter() - t0

@@ -1,0 +1,31 @@
+"""Compiling the step: each compiled step has its own dynamo cache, and the compiled graph depends on
+the model structure and shapes only, not on the seed or the float settings (one compile per shape)."""
+
+import torch
+
+from slvsc_torch.compiling import compile_step
+from tests.test_engine import make_trainer
+
+
+def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit():
+    # dynamo keeps one cache per code object and fullgraph=True makes a recompile past the limit an
+    # error; every Trainer and evaluation builds its step from the same code, with other constants
+    def scale(c):
+        return lambda x: x * c
+
+    with torch._dynamo.config.patch(recompile_limit=1):
+        outputs = [compile_step(scale(float(c)))(torch.ones(3)) for c in range(3)]
+    assert [o[0].item() for o in outputs] == [0.0, 1.0, 2.0]
+
+
+def test_another_seed_and_other_float_settings_reuse_the_compiled_graph():
+    hits = torch._dynamo.utils.counters["inductor"]
+    first = make_trainer("linear-surface", compile=True, seed=0)
+    first.warm_up()
+    before = hits["fxgraph_cache_hit"]
+    other = make_trainer("linear-surface", compile=True, seed=9, gamma=0.8, lr_critic=0.07, lr_actor=0.01)
+    other.warm_up()
+    assert hits["fxgraph_cache_hit"] > before  # inductor's cache served the second trainer's graph
+    other.learn_step()
+    first.learn_step()
+    assert not torch.equal(first.x, other.x)  # and each still runs with its own seed and settings
