@@ -260,7 +260,7 @@ def sync(device: str) -> None:
 
 def compiled_trainer(args, learners: int):
     """A compiled trainer whose step is compiled already; returns it with its compile seconds."""
-    torch._dynamo.reset()  # a fresh trace: a Trainer of the same shape would reuse dynamo's in-memory one
+    torch._dynamo.reset()  # no in-memory dynamo state left: only inductor's on-disk cache can help
     trainer = library_trainer(args, learners, compile=True)
     trainer.warm_up(learn=True)
     sync(args.device)

@@ -160,9 +160,6 @@ def run_slvsc(cfg_data: dict, seed: int, test: HoldTest, cap_s: float, compile: 
     cap = int(round(cap_s / plant.tau))
     learn_steps = int(round(cfg.learn_s / plant.tau))
     compiled = use_compile(cfg, cap)
-    # every seed's Trainer is a new trace: without the reset dynamo would count the seeds as recompiles
-    # of one code object and refuse past its recompile_limit (8; fullgraph=True makes that an error)
-    torch._dynamo.reset()
     trainer = build_trainer(cfg, plant, build_controller(cfg), compile=compiled)
     trainer.warm_up(learn=cfg.learning)  # the compile, timed by the trainer: not training wall time
     dtype = dtype_of(cfg)
