@@ -221,9 +221,9 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         "failures_mean": float(learner.failures.double().mean()),
         "learn_steps": learn_steps,
         "wall_s": time.perf_counter() - t_start,
-        "compile_s": learner.compile_s,
+        "compile_s": learner.compile_s + result.compile_s,  # learning's and evaluation's
         "learn_wall_s": learn_wall,
-        "eval_wall_s": eval_wall,
+        "eval_wall_s": eval_wall - result.compile_s,
         "learner_steps_per_s": cfg.learners * run_steps / loop_wall if loop_wall > 0 else 0.0,
         "compiled": learner.compiled,
         "diverged": int(learner.diverged.sum()),
@@ -287,7 +287,8 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
     result = run_evaluation(cfg, plant, controller, compile=use_compile(cfg, eval_steps))
     return {
         **result.summary(),
-        "eval_wall_s": time.perf_counter() - t0,
+        "compile_s": result.compile_s,
+        "eval_wall_s": time.perf_counter() - t0 - result.compile_s,
         "checkpoint": str(path),
         "learn_steps": int(data["step"]),
     }

@@ -8,6 +8,7 @@ checked coordinate and all ``t >= settle_s`` (the cart-pole: ``|theta| <= 0.1`` 
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import torch
@@ -26,6 +27,7 @@ class EvalResult:
     max_abs: torch.Tensor  # (N, C): largest |q_i| for t >= settle_s over all episodes, checked coordinates
     checked: tuple[str, ...]  # the C checked coordinates' names (those with a target band)
     trajectory: torch.Tensor | None  # (T, 2n): learner 0, episode 0, if recorded
+    compile_s: float = 0.0  # seconds spent compiling the step (compile=True), within the call's time
 
     def summary(self) -> dict:
         n = int(self.success.numel())
@@ -89,8 +91,13 @@ def evaluate(
     failed = out_of_bounds(x, limits)
     max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
     traj = [x[0, 0].clone()] if record else None
+    compile_s = 0.0
     for k in range(1, steps + 1):
+        first = compile and k in (1, settle if settle > 1 else 1)  # the two graphs' first calls
+        t0 = time.perf_counter() if first else 0.0
         x, failed, max_abs = step(x, failed, max_abs, k >= settle)
+        if first:
+            compile_s += time.perf_counter() - t0
         if record:
             traj.append(x[0, 0].clone())
     success = ~failed.any(-1) & (max_abs <= band).all(-1).all(-1)
@@ -100,4 +107,5 @@ def evaluate(
         max_abs=max_abs.amax(1),
         checked=names,
         trajectory=torch.stack(traj) if record else None,
+        compile_s=compile_s,
     )
