@@ -10,7 +10,9 @@ __version__ = "0.1.0"
 
 
 def load_controller(path, learner: int = 0, device: str = "cpu"):
-    """Learner ``learner``'s frozen controller from a checkpoint: ``x (..., 4) -> a (..., 1)``."""
+    """Learner ``learner``'s frozen controller from a checkpoint: states ``(..., 2n)`` -> forces ``(..., m)``.
+
+    Needs only the checkpoint, which describes its models (no run config)."""
     from slvsc_torch.build import load_controller as _load
 
     return _load(path, learner, device)
