@@ -21,7 +21,26 @@ ROOT = Path(__file__).resolve().parents[1]
 
 MODULE = '''
 import torch
+from torch import nn
+
+from slvsc_torch.control.batched import LearnerModule, per_learner
 from slvsc_torch.plants import EulerLagrangePlant
+
+
+class CubicCritic(LearnerModule):
+    """A user's own critic: J = W . [f, f u_1, ..., f u_m] with f = (1, z, (a z)^3)."""
+
+    obs = "s"
+
+    def __init__(self, n_learners, dim, n_inputs=1, a=0.5):
+        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, a=a)
+        self.a = a
+        self.W = nn.Parameter(torch.zeros(n_learners, (1 + 2 * dim) * (1 + n_inputs)))
+
+    def forward(self, z, u):
+        f = torch.cat((torch.ones_like(z[..., :1]), z, (self.a * z) ** 3), dim=-1)
+        phi = torch.cat((f, (f.unsqueeze(-1) * u.unsqueeze(-2)).flatten(-2)), dim=-1)
+        return (phi * per_learner(self.W, phi)).sum(-1)
 
 
 class TwoMasses(EulerLagrangePlant):
@@ -106,3 +125,26 @@ def test_a_user_plant_works_from_python(user_files, tmp_path, monkeypatch):
     assert 0.0 <= metrics["success_rate"] <= 1.0 and metrics["learn_steps"] == 20
     trajectory = load_checkpoint(tmp_path / "checkpoints" / "last.pt")["trajectory"]
     assert trajectory.shape == (21, 4) and torch.isfinite(trajectory).all()
+
+
+def test_a_users_own_critic_module_learns_through_the_same_engine(user_files, tmp_path, monkeypatch):
+    from slvsc_torch.build import build_controller
+    from slvsc_torch.config import to_dict
+    from slvsc_torch.runner import train
+    from tests.conftest import small_config
+
+    monkeypatch.syspath_prepend(str(user_files))
+    data = to_dict(small_config(learn_s=1.0))
+    data["plant"] = {"_target_": "my_plants.TwoMasses"}
+    data["surface"]["delta"] = [1.0, 1.0]
+    data["critic"]["model"] = {"_target_": "my_plants.CubicCritic", "a": 0.7}
+    cfg = validate(data)
+    train(cfg, tmp_path)
+    ck = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert ck["models"]["critic"] == {"_target_": "my_plants.CubicCritic", "dim": 2, "n_inputs": 2, "a": 0.7}
+    initial = build_controller(cfg).critic.W
+    learned = ck["controller"]["critic.W"]
+    assert learned.shape == initial.shape == (4, 15)
+    assert (learned != initial).any(-1).all()  # every learner's critic moved by Eq. (16)
+    frozen = slvsc_torch.load_controller(tmp_path / "checkpoints" / "last.pt", learner=3)
+    assert frozen(torch.zeros(7, 4)).shape == (7, 2)
