@@ -116,10 +116,9 @@ class ADHDP:
 
     On a failure (``out_of_bounds``: one of the plant's ``failure_limits`` crossed, or a non-finite
     state) the learner's plant restarts from a fresh random state in the plant's ``init_half_width``,
-    drawn for that learner and step, and ``failures`` counts
-    it; a non-finite state never reaches the weights. A learner whose weights would become
-    non-finite keeps its previous weights and is marked ``diverged``; it gets no further updates, and
-    the other learners are untouched.
+    drawn for that learner and step, and ``failures`` counts it; a non-finite state never reaches the
+    weights. A learner whose weights would become non-finite keeps its previous weights and is marked
+    ``diverged``; it gets no further updates, and the other learners are untouched.
     """
 
     def __init__(
