@@ -46,11 +46,10 @@ import torch
 import yaml
 from torch import nn
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
 from slvsc_torch.build import build_controller, build_plant, build_trainer  # noqa: E402
 from slvsc_torch.config import Config, to_dict, validate  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]  # for conf/
 
 IMPLEMENTATIONS = {
     "a": "(a) plain per-learner autograd",

@@ -58,14 +58,12 @@ import numpy as np
 import torch
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of  # noqa: E402
-from slvsc_torch.config import Config, ConfigError, to_dict, validate  # noqa: E402
-from slvsc_torch.control.controller import FrozenController  # noqa: E402
-from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole  # noqa: E402
-from slvsc_torch.rng import STREAM_EVAL, random_states  # noqa: E402
-from slvsc_torch.runner import use_compile  # noqa: E402
+from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of
+from slvsc_torch.config import Config, ConfigError, to_dict, validate
+from slvsc_torch.control.controller import FrozenController
+from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
+from slvsc_torch.rng import STREAM_EVAL, random_states
+from slvsc_torch.runner import use_compile
 
 METHODS = ("slvsc", "ppo", "dqn")
 EVAL_SEED = 20120  # the test starts' seed: fixed, apart from every training seed
