@@ -168,38 +168,7 @@ else:
 
 # --- PlantEnv: the adapter reads only the plant's spec ------------------------------------------
 from slvsc_torch.envs import PlantEnv, env_id  # noqa: E402
-from slvsc_torch.plants import EulerLagrangePlant  # noqa: E402
-
-
-class TwoMasses(EulerLagrangePlant):
-    """Two unit masses on springs, each pushed by its own actuator (n = m = 2):
-    D = diag(m1, m2), C = diag(b, b), phi = k q, u = a."""
-
-    n_coords = 2
-    state_names = ("q1", "q2", "q1_dot", "q2_dot")
-    input_limits = (2.0, 3.0)
-    failure_limits = (1.0, 1.0, None, None)
-    init_half_width = (0.3, 0.3, 0.0, 0.0)
-    target_band = (0.2, None)
-
-    def __init__(self, m1=1.0, m2=1.0, b=0.1, k=1.0, **kwargs):
-        super().__init__(**kwargs)
-        self.m1, self.m2, self.b, self.k = m1, m2, b, k
-        self.check_spec()
-
-    @property
-    def input_matrix(self):
-        return torch.eye(2, dtype=torch.float64)
-
-    def mass_matrix(self, q):
-        d = torch.tensor([self.m1, self.m2], dtype=q.dtype, device=q.device)
-        return torch.diag_embed(d.expand_as(q))
-
-    def coriolis_matrix(self, q, qd):
-        return torch.diag_embed(torch.full_like(qd, self.b))
-
-    def potential_forces(self, q):
-        return self.k * q
+from tests.two_masses import TwoMasses  # noqa: E402
 
 
 def test_plant_env_of_a_two_actuator_plant_passes_both_env_checkers():

@@ -7,7 +7,6 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pytest
@@ -19,60 +18,8 @@ from slvsc_torch.io.checkpoint import load_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 
-MODULE = '''
-import torch
-from torch import nn
+MODULE = Path(__file__).with_name("two_masses.py")  # copied out of the repository below
 
-from slvsc_torch.control.batched import LearnerModule, per_learner
-from slvsc_torch.plants import EulerLagrangePlant
-
-
-class CubicCritic(LearnerModule):
-    """A user's own critic: J = W . [f, f u_1, ..., f u_m] with f = (1, z, (a z)^3)."""
-
-    obs = "s"
-
-    def __init__(self, n_learners, dim, n_inputs=1, a=0.5):
-        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, a=a)
-        self.a = a
-        self.W = nn.Parameter(torch.zeros(n_learners, (1 + 2 * dim) * (1 + n_inputs)))
-
-    def forward(self, z, u):
-        f = torch.cat((torch.ones_like(z[..., :1]), z, (self.a * z) ** 3), dim=-1)
-        phi = torch.cat((f, (f.unsqueeze(-1) * u.unsqueeze(-2)).flatten(-2)), dim=-1)
-        return (phi * per_learner(self.W, phi)).sum(-1)
-
-
-class TwoMasses(EulerLagrangePlant):
-    """Two unit masses on springs, each pushed by its own bang-bang actuator (n = m = 2):
-    D = diag(m1, m2), C = diag(b, b), phi = k q, u = a."""
-
-    n_coords = 2
-    state_names = ("q1", "q2", "q1_dot", "q2_dot")
-    input_limits = (2.0, 3.0)
-    failure_limits = (1.0, 1.0, None, None)
-    init_half_width = (0.3, 0.3, 0.0, 0.0)
-    target_band = (0.2, None)
-
-    def __init__(self, m1=1.0, m2=1.5, b=0.1, k=1.0, tau=0.02, **kwargs):
-        super().__init__(tau=tau, **kwargs)
-        self.m1, self.m2, self.b, self.k = m1, m2, b, k
-        self.check_spec()
-
-    @property
-    def input_matrix(self):
-        return torch.eye(2, dtype=torch.float64)
-
-    def mass_matrix(self, q):
-        d = torch.tensor([self.m1, self.m2], dtype=q.dtype, device=q.device)
-        return torch.diag_embed(d.expand_as(q))
-
-    def coriolis_matrix(self, q, qd):
-        return torch.diag_embed(torch.full_like(qd, self.b))
-
-    def potential_forces(self, q):
-        return self.k * q
-'''
 
 QUICK = ["learners=4", "learn_s=0.6", "eval.episodes=2", "eval.episode_s=1.0", "eval.settle_s=0.5"]
 QUICK += ["log.progress=false", "checkpoint.every_s=0.2", "surface.delta=[1.0,1.0]"]
@@ -81,7 +28,7 @@ QUICK += ["log.progress=false", "checkpoint.every_s=0.2", "surface.delta=[1.0,1.
 @pytest.fixture(scope="module")
 def user_files(tmp_path_factory):
     root = tmp_path_factory.mktemp("user")
-    (root / "my_plants.py").write_text(textwrap.dedent(MODULE))
+    (root / "my_plants.py").write_text(MODULE.read_text())
     (root / "my_conf" / "plant").mkdir(parents=True)
     (root / "my_conf" / "plant" / "two_masses.yaml").write_text("_target_: my_plants.TwoMasses\nm2: 2.0\n")
     return root
