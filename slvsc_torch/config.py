@@ -311,13 +311,10 @@ def _one_line(exc: OmegaConfBaseException) -> str:
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     if "not in" in first or "Key '" in first:
         parent = key.rpartition(".")[0]
-        node = Config
-        for part in parent.split(".") if parent else ():
-            node = {f.name: f.type for f in dataclasses.fields(node)}.get(part, node)
-            node = _SECTIONS.get(part, node)
-        allowed = [f.name for f in dataclasses.fields(node)] if dataclasses.is_dataclass(node) else []
+        node = _SECTIONS.get(parent) if parent else Config
+        allowed = [f.name for f in dataclasses.fields(node)] if node else []
         return f"unknown config field {key!r}; allowed here: {allowed}"
-    value = getattr(exc, "value", None) if hasattr(exc, "value") else None
+    value = getattr(exc, "value", None)
     shown = f"={value!r}" if value is not None else ""
     return f"{key}{shown} is not allowed: {first}"
 

@@ -107,7 +107,9 @@ def test_a_failed_write_leaves_the_previous_checkpoint_intact(tmp_path, monkeypa
 
     monkeypatch.setattr(ckpt.torch, "save", crash)
     with pytest.raises(OSError):
-        save_checkpoint(path, {"config": {}, "trainer": {}, "models": {}, "controller": {"w": torch.zeros(3)}})
+        save_checkpoint(
+            path, {"config": {}, "trainer": {}, "models": {}, "controller": {"w": torch.zeros(3)}}
+        )
     monkeypatch.undo()
     assert torch.equal(load_checkpoint(path)["controller"]["w"], torch.ones(3))
     assert [p.name for p in tmp_path.iterdir()] == ["last.pt"]  # no temporary file left behind
@@ -129,3 +131,19 @@ def test_missing_truncated_foreign_and_corrupt_checkpoints_are_one_line_errors(t
         with pytest.raises(CheckpointError) as info:
             load_checkpoint(tmp_path / name)
         assert phrase in str(info.value) and "\n" not in str(info.value), name
+
+
+def test_init_from_starts_a_run_from_a_checkpoints_learned_weights(trained, tmp_path):
+    _, out, _ = trained
+    path = out / "checkpoints" / "last.pt"
+    learned = load_checkpoint(path)["controller"]
+    train(small_config(init_from=str(path), learning=False, seed=5), tmp_path / "warm")
+    held = load_checkpoint(tmp_path / "warm" / "checkpoints" / "last.pt")["controller"]
+    for name, w in learned.items():  # learning off: the weights stay where init_from put them
+        assert torch.equal(held[name], w), name
+    other = small_config(
+        init_from=str(path), **{"critic.model": {"_target_": "slvsc_torch.control.critic.MLPCritic"}}
+    )
+    with pytest.raises(CheckpointError, match=r"init_from=.* does not fit this run's models") as info:
+        train(other, tmp_path / "mismatch")
+    assert "\n" not in str(info.value)
