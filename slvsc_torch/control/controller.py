@@ -106,19 +106,20 @@ class SelfLearningController(nn.Module):
         )
 
 
-class FrozenController:
-    """A learned controller with fixed weights (end of Section 4.2): a plain callable ``x -> a``.
+class FrozenController(nn.Module):
+    """A learned controller with fixed weights (end of Section 4.2): a module ``x -> a``.
 
-    Maps plant states ``(..., 2n)`` to forces ``(..., m)``, with no learning and no autograd graph.
+    Maps plant states ``(..., 2n)`` to forces ``(..., m)``, with no learning and no autograd graph;
+    ``slvsc_torch.io.export`` writes it as a ``torch.export`` program.
     """
 
     def __init__(self, controller: SelfLearningController) -> None:
+        super().__init__()
         if controller.n_learners != 1:
             raise ValueError(
                 f"a FrozenController holds one learner, got {controller.n_learners}; use select(i)"
             )
         self.controller = controller.eval().requires_grad_(False)
 
-    @torch.no_grad()
-    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.controller.act(x.unsqueeze(0)).squeeze(0)

@@ -10,8 +10,8 @@ and, wherever torch alone is installed::
     policy = torch.export.load("ctrl.pt2").module()
     force = policy(x)  # x (B, 4) -> force (B, 1) in newtons, B any batch size
 
-The program is ``torch.export.export`` of :class:`ForcePolicy` with a dynamic batch dimension, saved by
-``torch.export.save``; a description (state order, dtype, input limits, learner, checkpoint) rides
+The program is ``torch.export.export`` of the ``FrozenController`` module with a dynamic batch
+dimension, saved by ``torch.export.save``; a description (state order, dtype, input limits, learner, checkpoint) rides
 along as the extra file ``slvsc_torch.json``. Where ``torch.export`` cannot capture a model, the file is
 TorchScript (``torch.jit.trace``) instead, loaded with ``torch.jit.load(path)``; ``export_controller``
 says which one it wrote.
@@ -38,19 +38,6 @@ TORCH_EXPORT, TORCHSCRIPT = "torch.export", "torchscript"
 
 class ExportError(ValueError):
     """A controller or an output path that cannot be exported; the message is one line for the user."""
-
-
-class ForcePolicy(nn.Module):
-    """One frozen learner as a plain module: ``x (B, state_dim) -> force (B, n_inputs)``."""
-
-    def __init__(self, controller: SelfLearningController) -> None:
-        super().__init__()
-        if controller.n_learners != 1:
-            raise ExportError(f"a ForcePolicy holds one learner, got {controller.n_learners}; use select(i)")
-        self.controller = controller.eval().requires_grad_(False)
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.controller.act(x.unsqueeze(0)).squeeze(0)
 
 
 def _dtype(controller: SelfLearningController) -> torch.dtype:
@@ -82,7 +69,11 @@ def export_controller(
     if method not in ("auto", TORCH_EXPORT, TORCHSCRIPT):
         raise ExportError(f"method={method!r} is not known; allowed: ['auto', 'torch.export', 'torchscript']")
     controller = frozen.controller if isinstance(frozen, FrozenController) else frozen
-    policy = ForcePolicy(copy.deepcopy(controller).cpu())
+    if controller.n_learners != 1:
+        raise ExportError(
+            f"a frozen controller holds one learner, got {controller.n_learners}; use select(i)"
+        )
+    policy = FrozenController(copy.deepcopy(controller).cpu())
     dtype = _dtype(controller)
     state_dim = 2 * controller.delta.numel()
     example = torch.zeros(2, state_dim, dtype=dtype)
@@ -136,7 +127,9 @@ def export_controller(
     return TORCH_EXPORT if program is not None else TORCHSCRIPT
 
 
-def _capture(policy: ForcePolicy, example: torch.Tensor) -> tuple[torch.export.ExportedProgram | None, str]:
+def _capture(
+    policy: FrozenController, example: torch.Tensor
+) -> tuple[torch.export.ExportedProgram | None, str]:
     """``torch.export`` of ``policy`` with a dynamic batch dimension, or None and the reason."""
     try:
         # under no_grad the controller's own no_grad is a no-op and leaves no grad-mode node in the graph
