@@ -11,10 +11,10 @@ and, wherever torch alone is installed::
     force = policy(x)  # x (B, 4) -> force (B, 1) in newtons, B any batch size
 
 The program is ``torch.export.export`` of the ``FrozenController`` module with a dynamic batch
-dimension, saved by ``torch.export.save``; a description (state order, dtype, input limits, learner, checkpoint) rides
-along as the extra file ``slvsc_torch.json``. Where ``torch.export`` cannot capture a model, the file is
-TorchScript (``torch.jit.trace``) instead, loaded with ``torch.jit.load(path)``; ``export_controller``
-says which one it wrote.
+dimension, saved by ``torch.export.save``; a description (state order, dtype, input limits, learner,
+checkpoint) rides along as the extra file ``slvsc_torch.json``. Where ``torch.export`` cannot capture
+a model, the file is TorchScript (``torch.jit.trace``) instead, loaded with ``torch.jit.load(path)``;
+``export_controller`` says which one it wrote.
 """
 
 from __future__ import annotations
