@@ -3,8 +3,9 @@
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
 from slvsc_torch.plants.integrators import INTEGRATORS, get_integrator
+from slvsc_torch.plants.pendulum import Pendulum
 
-PLANTS = {"cartpole": CartPole}
+PLANTS = {"cartpole": CartPole, "pendulum": Pendulum}
 
 __all__ = [
     "INTEGRATORS",
@@ -13,5 +14,6 @@ __all__ = [
     "Y_LIMIT",
     "CartPole",
     "EulerLagrangePlant",
+    "Pendulum",
     "get_integrator",
 ]

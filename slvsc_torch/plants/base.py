@@ -141,6 +141,17 @@ class EulerLagrangePlant:
         """Conservative force ``phi(q)``, shape ``(..., n)``."""
         raise NotImplementedError
 
+    def energy(self, x: torch.Tensor) -> torch.Tensor:
+        """Mechanical energy ``q'^T D(q) q' / 2 + V(q)``; needs the subclass's ``potential_energy``."""
+        n = self.n_coords
+        q, qd = x[..., :n], x[..., n:]
+        kinetic = 0.5 * (qd.unsqueeze(-2) @ self.mass_matrix(q) @ qd.unsqueeze(-1)).squeeze(-1).squeeze(-1)
+        return kinetic + self.potential_energy(q)
+
+    def potential_energy(self, q: torch.Tensor) -> torch.Tensor:
+        """``V(q)`` with ``phi(q) = dV/dq`` (Remark 1: phi is the conservative force)."""
+        raise NotImplementedError(f"{type(self).__name__} does not give its potential energy")
+
     def generalized_force(self, a: torch.Tensor) -> torch.Tensor:
         """``u = B a``: actuator command ``(..., m)`` to generalized force ``(..., n)``."""
         B = self.input_matrix.to(dtype=a.dtype, device=a.device)

@@ -221,6 +221,10 @@ class CartPole(EulerLagrangePlant):
             return -torch.stack((A["A2"], A["A2"] * A["A7"] / (A["A1"] + A["A7"])), dim=-1)
         return torch.stack((-self.m * self.g * self.l * torch.sin(theta), torch.zeros_like(theta)), dim=-1)
 
+    def potential_energy(self, q: torch.Tensor) -> torch.Tensor:
+        """``m g l cos(theta)``: the pole's centre of mass above the pivot (physical model)."""
+        return self.m * self.g * self.l * torch.cos(q[..., 0])
+
     def energy(self, x: torch.Tensor) -> torch.Tensor:
         """Total mechanical energy ``q'^T D q' / 2 + m g l cos(theta)`` of the physical model."""
         q, qd = x[..., :2], x[..., 2:]
