@@ -255,7 +255,8 @@ def test_register_gives_every_plants_entry_an_id(monkeypatch):
     import slvsc_torch.envs as envs
     import slvsc_torch.plants as plants
 
-    assert envs.env_ids() == {"cartpole": ENV_ID} and env_id(CartPole) == ENV_ID
+    assert envs.env_ids() == {"cartpole": ENV_ID, "pendulum": "slvsc_torch/Pendulum-v0"}
+    assert env_id(CartPole) == ENV_ID
     monkeypatch.setitem(plants.PLANTS, "two_masses", TwoMasses)
     new_id = "slvsc_torch/TwoMasses-v0"
     assert envs.env_ids()["two_masses"] == new_id
