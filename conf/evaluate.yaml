@@ -1,6 +1,8 @@
-# scripts/evaluate.py: the checkpoint's own config, with explicit overrides (eval.*, plant parameters).
+# scripts/evaluate.py: the evaluation protocol on a checkpoint's frozen controllers (its own config,
+# with explicit overrides: eval.*, plant parameters), or on a model-based baseline with controller=lqr.
 defaults:
   - config
+  - optional controller: null
   - _self_
 
 checkpoint: null

@@ -2,6 +2,7 @@
 
     python scripts/evaluate.py checkpoint=outputs/.../checkpoints/last.pt
     python scripts/evaluate.py checkpoint=PATH eval.episodes=100 plant.m=0.2   # robustness
+    python scripts/evaluate.py controller=lqr plant=pendulum                     # a model-based baseline
 
 The checkpoint's own config is used, with the explicit overrides on top; a checkpoint trained on
 another plant or model shape than the config asks for is refused with one line.
@@ -17,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from slvsc_torch.cli import explicit_override_keys, fail
 from slvsc_torch.config import ConfigError, validate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
-from slvsc_torch.runner import check_compatible, evaluate_checkpoint, merge_overrides
+from slvsc_torch.runner import check_compatible, evaluate_baseline, evaluate_checkpoint, merge_overrides
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")
@@ -25,8 +26,16 @@ def main(cfg: DictConfig) -> None:
     try:
         composed = OmegaConf.to_container(cfg, resolve=True)
         path = composed.pop("checkpoint")
+        baseline = composed.pop("controller", None)
+        if baseline is not None:
+            if path:
+                raise ConfigError("checkpoint= and controller= are not allowed together; give one of them")
+            print(json.dumps(evaluate_baseline(validate(composed), baseline)))
+            return
         if not path:
-            raise ConfigError("checkpoint=None is not allowed; give checkpoint=PATH to a last.pt file")
+            raise ConfigError(
+                "checkpoint=None is not allowed; give checkpoint=PATH to a last.pt file, or controller=lqr"
+            )
         validate(composed)
         saved = load_checkpoint(path)["config"]
         keys = [k for k in explicit_override_keys() if k != "checkpoint"]

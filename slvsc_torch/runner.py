@@ -292,3 +292,23 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
         "checkpoint": str(path),
         "learn_steps": int(data["step"]),
     }
+
+
+def evaluate_baseline(cfg: Config, entry: dict) -> dict:
+    """The evaluation protocol on a model-based baseline (``entry``: a ``_target_`` such as
+    ``slvsc_torch.baselines.LQRController``, built for ``cfg``'s plant and ``cfg.learners`` copies, each
+    with its own episode starts)."""
+    from hydra.utils import instantiate
+
+    torch.set_num_threads(cfg.threads)
+    plant = build_plant(cfg)
+    try:
+        controller = instantiate(entry, plant=plant, n_learners=cfg.learners, _convert_="all")
+    except Exception as exc:
+        cause = exc.__cause__ or exc
+        raise ConfigError(
+            f"controller={entry!r} cannot be built: {str(cause).strip().splitlines()[0]}"
+        ) from None
+    t0 = time.perf_counter()
+    result = run_evaluation(cfg, plant, controller)
+    return {**result.summary(), "eval_wall_s": time.perf_counter() - t0, "controller": entry["_target_"]}

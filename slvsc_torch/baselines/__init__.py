@@ -1,0 +1,8 @@
+"""Model-based controllers the paper argues against (Section 1): they see D, C and phi; the
+self-learning controller does not. Each has the interface of a frozen learned controller
+(``act(x)``: states ``(N, *batch, 2n)`` -> forces ``(N, *batch, m)`` within the plant's input limits)
+and goes through the same evaluation protocol."""
+
+from slvsc_torch.baselines.lqr import LQRController, linearize
+
+__all__ = ["LQRController", "linearize"]

@@ -1,0 +1,67 @@
+"""LQR on the plant linearized at its operating point (the origin, Section 3), a model-based baseline.
+
+The sampled plant ``x_{k+1} = f(x_k, a_k)`` (Eq. 7c, the plant's own integrator and ``tau``) is
+linearized by autograd through the differentiable plant, ``A = df/dx``, ``B = df/da`` at ``(0, 0)``,
+and the discrete algebraic Riccati equation is solved by ``scipy.linalg.solve_discrete_are``:
+``K = (R + B^T P B)^{-1} B^T P A``, ``a = -K x``. The force then has to lie in the plant's feasible
+set: ``output="saturate"`` clips each actuator to ``[-F_i, F_i]`` (the usual saturated LQR; the
+continuous force is outside the paper's bang-bang Omega), ``output="bang_bang"`` applies
+``F_i sign(-K_i x)`` (inside Omega, the actuator the learned controller has).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from slvsc_torch.plants.base import EulerLagrangePlant
+
+OUTPUTS = ("saturate", "bang_bang")
+
+
+def linearize(plant: EulerLagrangePlant) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of the sampled plant at ``x = 0, a = 0``, by autograd (float64)."""
+    x0 = torch.zeros(2 * plant.n_coords, dtype=torch.float64)
+    a0 = torch.zeros(plant.n_inputs, dtype=torch.float64)
+    A, B = torch.func.jacrev(plant.step, argnums=(0, 1))(x0, a0)
+    return A.numpy(), B.numpy()
+
+
+class LQRController:
+    """``a = -K x`` for the plant's linearization, saturated or bang-bang, for ``n_learners`` at once.
+
+    ``Q`` (per state) and ``R`` (per actuator) are the diagonal weights of the quadratic cost.
+    """
+
+    def __init__(
+        self,
+        plant: EulerLagrangePlant,
+        Q: list[float] | None = None,
+        R: list[float] | None = None,
+        output: str = "saturate",
+        n_learners: int = 1,
+    ) -> None:
+        from scipy.linalg import solve_discrete_are
+
+        if output not in OUTPUTS:
+            raise ValueError(f"output={output!r} is not known; allowed: {list(OUTPUTS)}")
+        n2, m = 2 * plant.n_coords, plant.n_inputs
+        Q = np.diag(np.ones(n2) if Q is None else np.asarray(Q, dtype=float))
+        R = np.diag(np.ones(m) if R is None else np.asarray(R, dtype=float))
+        if Q.shape != (n2, n2) or R.shape != (m, m):
+            raise ValueError(f"Q needs {n2} entries (one per state) and R {m} (one per actuator)")
+        A, B = linearize(plant)
+        P = solve_discrete_are(A, B, Q, R)
+        self.K = torch.from_numpy(np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A))  # (m, 2n)
+        self.closed_loop_radius = float(np.abs(np.linalg.eigvals(A - B @ self.K.numpy())).max())
+        self.limits = torch.tensor(plant.input_limits, dtype=torch.float64)
+        self.output, self.n_learners = output, int(n_learners)
+        self.delta = torch.zeros(1)  # the protocol reads the device from here
+
+    @torch.no_grad()
+    def act(self, x: torch.Tensor) -> torch.Tensor:
+        a = -x @ self.K.to(x).T
+        F = self.limits.to(x)
+        if self.output == "bang_bang":
+            return torch.where(a >= 0, F, -F)
+        return torch.maximum(torch.minimum(a, F), -F)
