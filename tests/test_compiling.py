@@ -7,6 +7,11 @@ from slvsc_torch.compiling import compile_step
 from tests.test_engine import make_trainer
 
 
+def _inductor(name: str) -> int:
+    """An inductor counter, read afresh (a compile may replace the counters' dictionaries)."""
+    return torch._dynamo.utils.counters["inductor"][name]
+
+
 def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit():
     # dynamo keeps one cache per code object and fullgraph=True makes a recompile past the limit an
     # error; every Trainer and evaluation builds its step from the same code, with other constants
@@ -19,13 +24,25 @@ def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit():
 
 
 def test_another_seed_and_other_float_settings_reuse_the_compiled_graph():
-    hits = torch._dynamo.utils.counters["inductor"]
     first = make_trainer("linear-surface", compile=True, seed=0)
     first.warm_up()
-    before = hits["fxgraph_cache_hit"]
+    before = _inductor("fxgraph_cache_hit")
     other = make_trainer("linear-surface", compile=True, seed=9, gamma=0.8, lr_critic=0.07, lr_actor=0.01)
     other.warm_up()
-    assert hits["fxgraph_cache_hit"] > before  # inductor's cache served the second trainer's graph
+    assert _inductor("fxgraph_cache_hit") > before  # inductor's cache served the second trainer's graph
     other.learn_step()
     first.learn_step()
     assert not torch.equal(first.x, other.x)  # and each still runs with its own seed and settings
+
+
+def test_a_plant_on_the_generic_euler_lagrange_solve_compiles_into_a_cacheable_graph():
+    # torch.linalg.solve's error check is an effect, which inductor's cache refuses: every run of
+    # such a plant would compile from cold (base.py uses solve_ex)
+    from slvsc_torch.plants import Pendulum
+
+    plant = Pendulum()  # no closed-form accelerations: the generic D^-1 (u - C q' - phi)
+    bypassed = _inductor("fxgraph_cache_bypass")
+    step = compile_step(lambda x, a: plant.step(x, a))
+    x = step(torch.full((5, 2), 0.1), torch.ones(5, 1))
+    assert _inductor("fxgraph_cache_bypass") == bypassed
+    torch.testing.assert_close(x, plant.step(torch.full((5, 2), 0.1), torch.ones(5, 1)))

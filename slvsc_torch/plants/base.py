@@ -161,7 +161,10 @@ class EulerLagrangePlant:
     def el_accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """``q'' = D(q)^{-1} (u - C(q, q') q' - phi(q))`` by a batched linear solve."""
         rhs = self.generalized_force(a) - self.velocity_forces(q, qd) - self.potential_forces(q)
-        return torch.linalg.solve(self.mass_matrix(q), rhs)
+        # solve_ex, not solve: solve's error check is an effect in a compiled graph, which inductor's
+        # cache refuses (every run of such a plant then compiled from cold, 30-50 s); a singular D gives
+        # a non-finite state instead of an exception, which the trainer counts as a failure
+        return torch.linalg.solve_ex(self.mass_matrix(q), rhs.unsqueeze(-1))[0].squeeze(-1)
 
     def accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Generalized accelerations ``q''``; the generic Euler-Lagrange solve unless overridden."""
