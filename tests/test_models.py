@@ -5,8 +5,10 @@ import inspect
 import pytest
 import torch
 
-from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
+from slvsc_torch.control import ACTORS, CRITICS, FrozenController, OutputMap, SelfLearningController
+from slvsc_torch.control.batched import BatchedMLP
 from slvsc_torch.control.critic import LinearCritic, RawLinearCritic
+from slvsc_torch.control.features import RBFGrid, action_product
 
 F = 10.0
 
@@ -126,3 +128,138 @@ def test_greedy_action_scores_every_vertex_of_omega():
     )
     best = torch.tensor(vertices, dtype=torch.float64)[scores.argmin(-1)]
     assert torch.equal(ctrl.greedy_action(x), best)
+
+
+# --- the models' documented contracts, one test per claim (docs/mutation.md) ------------------------
+SIZES = {"dim": 2, "state_dim": 4, "n_inputs": 2, "centers": 4, "span": 2.0, "hidden": 3}  # no defaults
+
+
+def random_controller(critic="linear", actor="surface", n=3):
+    c = build_model(CRITICS[critic], n, **SIZES)
+    a = None if actor == "greedy" else build_model(ACTORS[actor], n, **SIZES)
+    c.init_parameters(1, torch.arange(n), 100, 0.5)
+    if a is not None:
+        a.init_parameters(1, torch.arange(n), 200, 0.5)
+    return SelfLearningController(c, a, OutputMap([F, 2 * F]), 10.0, [2.0, 24.0]).double()
+
+
+@pytest.mark.parametrize(("critic", "actor"), [(c, "surface") for c in sorted(CRITICS)] + [
+    ("linear", a) for a in sorted(ACTORS) if a != "surface"
+])  # fmt: skip
+def test_a_selected_learner_is_rebuilt_from_the_models_description_with_the_same_numbers(critic, actor):
+    """``select`` (and a checkpoint) rebuilds each model from its constructor arguments (``hparams``):
+    every argument must be there, so the copy has the batched model's shapes and numbers."""
+    ctrl = random_controller(critic, actor)
+    x = 0.2 * torch.randn(3, 6, 4, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    u = ctrl.act(x)
+    for i in (2, 0):
+        one = ctrl.select(i)
+        assert one.critic.hparams == ctrl.critic.hparams and one.actor.hparams == ctrl.actor.hparams
+        torch.testing.assert_close(one.J(x[i : i + 1], u[i : i + 1]), ctrl.J(x, u)[i : i + 1], rtol=0, atol=0)
+        torch.testing.assert_close(
+            one.pre_action(x[i : i + 1]), ctrl.pre_action(x)[i : i + 1], rtol=0, atol=0
+        )
+
+
+@pytest.mark.parametrize("out_dim", [None, 2])
+def test_a_selected_batched_mlp_has_the_batched_numbers(out_dim):
+    net = BatchedMLP(3, in_dim=3, hidden=4, out_dim=out_dim).double()
+    net.init_parameters(2, torch.arange(3), 300, 0.5)
+    z = torch.randn(3, 5, 3, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    one = net.select([1])
+    assert one.hparams == net.hparams
+    torch.testing.assert_close(one(z[1:2]), net(z)[1:2], rtol=0, atol=0)
+
+
+@pytest.mark.parametrize(("in_dim", "out_dim"), [(1, None), (3, None), (1, 2), (3, 2)])
+def test_batched_mlp_is_w2_tanh_w1_z_plus_b1_plus_b2_for_each_learner(in_dim, out_dim):
+    net = BatchedMLP(2, in_dim=in_dim, hidden=3, out_dim=out_dim).double()
+    net.init_parameters(4, torch.arange(2), 300, 0.7)
+    z = torch.randn(2, 5, in_dim, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    out = net(z)
+    assert out.shape == ((2, 5) if out_dim is None else (2, 5, out_dim))
+    assert net.b2.shape == ((2,) if out_dim is None else (2, out_dim))  # a bias per output
+    for i in range(2):
+        h = torch.tanh(z[i] @ net.W1[i].T + net.b1[i])
+        want = h @ net.w2[i] + net.b2[i] if out_dim is None else h @ net.w2[i].T + net.b2[i]
+        torch.testing.assert_close(out[i], want.detach(), rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("actor", sorted(ACTORS))
+def test_each_actuator_has_its_own_switching_law(actor):
+    """One output ``v_i`` per actuator, from weights of its own (Section 4.2 with m actuators)."""
+    ctrl = random_controller("linear", actor)
+    x = 0.3 * torch.randn(3, 50, 4, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    v = ctrl.pre_action(x)
+    assert v.shape == (3, 50, 2)
+    diff = v[..., 0] - v[..., 1]
+    assert (diff.max(-1).values - diff.min(-1).values > 1e-6).all()  # not one law plus a constant
+
+
+def test_action_product_is_psi_then_psi_times_each_actuators_action():
+    psi = torch.tensor([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]])
+    u = torch.tensor([[0.5, -1.0], [2.0, 3.0]])
+    want = torch.cat((psi, psi * u[:, :1], psi * u[:, 1:]), dim=-1)
+    assert torch.equal(action_product(psi, u), want)  # (N, K) and (N, m): no batch axis
+    batched = action_product(psi.unsqueeze(1).expand(2, 4, 3), u.unsqueeze(1).expand(2, 4, 2))
+    assert torch.equal(batched, want.unsqueeze(1).expand(2, 4, 9))
+
+
+def test_rbf_grid_refuses_fewer_than_two_centers_or_a_span_not_above_zero():
+    for kwargs, named in [
+        ({"centers": 1}, "centers=1"),
+        ({"span": 0.0}, "span=0.0"),
+        ({"span": -1.0}, "span"),
+    ]:
+        with pytest.raises(ValueError, match=named):
+            RBFGrid(2, **kwargs)
+    assert RBFGrid(2, centers=2, span=0.5).n_features == 4  # the smallest grid and a span below 1
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_omega_holds_every_vertex_of_the_box_of_forces(m):
+    omap = OutputMap([F, 2 * F, 3 * F][:m])
+    omega = omap.elements(torch.zeros((), dtype=torch.float64))
+    assert omega.shape == (2**m, m) and omega.dtype == torch.float64
+    assert len({tuple(row.tolist()) for row in omega}) == 2**m
+    assert (omega.abs() == omap.force(omega)).all()
+
+
+def test_a_frozen_controller_holds_one_learner_and_fixed_weights():
+    with pytest.raises(ValueError, match="one learner.*select"):
+        FrozenController(controller(n=3))
+    frozen = FrozenController(controller(n=3).select(1))
+    assert not any(p.requires_grad for p in frozen.controller.parameters())
+    assert not frozen(torch.zeros(4, dtype=torch.float64)).requires_grad
+
+
+def test_the_output_map_refuses_an_unknown_option_or_a_force_not_above_zero_in_one_line():
+    for kwargs, named in [
+        ({"output": "sigmoid"}, r"actor.output='sigmoid' is not known; allowed: \['bang_bang', 'tanh'\]"),
+        ({"gradient": "sign"}, r"actor.gradient='sign' is not known; allowed: \['tanh', 'identity'\]"),
+        ({"force_mag": [10.0, -1.0]}, r"input_limits=\[10.0, -1.0\] is not allowed; one number > 0"),
+        ({"force_mag": [0.0]}, r"input_limits=\[0.0\] is not allowed"),
+        ({"force_mag": []}, r"input_limits=\[\] is not allowed"),
+    ]:
+        with pytest.raises(ValueError, match=named):
+            OutputMap(**{"force_mag": F, **kwargs})
+    assert OutputMap([0.5]).limits == [0.5]  # a force below 1 N is a force
+
+
+def test_forces_are_in_the_dtype_of_the_run():
+    omap = OutputMap([0.1, 0.3])  # not float32 numbers
+    v = torch.tensor([[2.0, -1.0]], dtype=torch.float64)
+    assert omap.force(v).dtype == torch.float64
+    assert omap.hard(v).tolist() == [[0.1, -0.3]]  # the float64 numbers, not float32's 0.1000000015
+
+
+def test_the_continuous_tanh_output_is_differentiated_as_itself_whatever_the_gradient_option():
+    """``output="tanh"`` emits ``F tanh(v)`` and back-propagates its own derivative; the surrogate
+    ``gradient`` option is for the bang-bang output only."""
+    v = torch.tensor([0.3, -0.7], dtype=torch.float64, requires_grad=True)
+    for gradient in ("tanh", "identity"):
+        u = OutputMap(F, "tanh", gradient)(v)
+        (g,) = torch.autograd.grad(u.sum(), v)
+        assert torch.allclose(u, F * torch.tanh(v)) and torch.allclose(
+            g, F * (1 - torch.tanh(v.detach()) ** 2)
+        )

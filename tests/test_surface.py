@@ -34,3 +34,8 @@ def test_discounted_cost_of_constant_unit_utility_is_geometric_sum():
     gamma, T = 0.95, 200
     J = discounted_cost(torch.ones(T, dtype=torch.float64), gamma)
     assert J.item() == pytest.approx((1 - gamma**T) / (1 - gamma), rel=1e-12)
+
+
+def test_discounted_cost_sums_each_record_of_a_batch_over_time():
+    U = torch.tensor([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]], dtype=torch.float64)
+    assert discounted_cost(U, 0.5).tolist() == [1.0 + 0.25, 0.5 + 0.25]  # Eq. (6), one J_0 per record
