@@ -92,7 +92,8 @@ def test_the_engine_gives_the_earlier_autograd_engines_numbers(case, reference):
         torch.testing.assert_close(w, ref["weights"][name].view(w.shape), rtol=1e-9, atol=1e-11, msg=name)
 
 
-@pytest.mark.parametrize("case", ["linear-surface", "mlp-mlp"])
+# each case compiles its own graph (about 45 s from a cold inductor cache on 2 cores): the MLP is slow
+@pytest.mark.parametrize("case", ["linear-surface", pytest.param("mlp-mlp", marks=pytest.mark.slow)])
 def test_the_compiled_step_computes_what_the_eager_step_computes(case):
     eager, compiled = make_trainer(case), make_trainer(case, compile=True)
     a, b = run(eager), run(compiled)
