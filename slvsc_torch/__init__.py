@@ -6,7 +6,7 @@ online rule and the batched trainer), ``slvsc_torch.evaluation`` (the protocol) 
 ``load_controller(path, learner=0)``, a frozen controller from a checkpoint.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 
 def load_controller(path, learner: int = 0, device: str = "cpu"):
