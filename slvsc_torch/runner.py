@@ -30,6 +30,7 @@ from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.io.plots import save_states_png, states_figure
 from slvsc_torch.io.tensorboard import TensorBoardLogger
+from slvsc_torch.plants.base import out_of_bounds
 
 # Fields that may differ between a checkpoint and the run that continues or evaluates it.
 RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "compile")
@@ -259,14 +260,18 @@ def _flat_hparams(d: dict, prefix: str = "") -> dict:
 
 @torch.no_grad()
 def _figure_trajectory(cfg, plant, controller, learning_traj):
-    """Figure 2: learner 0's states while learning, then frozen from where learning ended."""
+    """Figure 2: learner 0's states while learning, then frozen from where learning ended, until the
+    frozen run ends or crosses a failure limit (the state that crosses it is the last drawn)."""
     frozen = FrozenController(controller.select(0))
     x = learning_traj[-1]
+    limits = plant.failure_limits_tensor(x)
     steps = int(round(cfg.eval.episode_s / plant.tau))
     out = [learning_traj]
     for _ in range(steps):
         x = plant.step(x, frozen(x))
         out.append(x.unsqueeze(0))
+        if bool(out_of_bounds(x, limits)):
+            break
     return torch.cat(out)
 
 

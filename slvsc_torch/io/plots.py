@@ -14,7 +14,7 @@ def states_figure(trajectory, plant, learn_s: float, title: str = ""):
     """Figure 2: ``trajectory`` (T, 2n) sampled every ``plant.tau``; learning ends at ``learn_s``.
 
     One panel per state, named by the plant's ``state_names``; the plant's ``target_band`` is shaded
-    and its ``failure_limits`` are dashed red. The frozen part is drawn as it runs, also past a limit.
+    and its ``failure_limits`` are dashed red. A frozen part that crosses a limit ends there.
     """
     traj = np.asarray(trajectory, dtype=float)
     t = np.arange(traj.shape[0]) * plant.tau
