@@ -11,6 +11,7 @@ from slvsc_torch.config import Config, build_target
 from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.controller import FrozenController
+from slvsc_torch.errors import first_line
 from slvsc_torch.evaluation.protocol import EvalResult, evaluate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
 from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
@@ -152,6 +153,6 @@ def load_controller(path: str | Path, learner: int = 0, device: str = "cpu") -> 
     try:
         ctrl = controller_from(desc, data["controller"], device)
     except Exception as exc:
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        reason = first_line(exc)
         raise CheckpointError(f"checkpoint={str(path)!r} cannot rebuild its controller: {reason}") from None
     return FrozenController(ctrl.select(learner))

@@ -28,6 +28,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from slvsc_torch.control.omega import GRADIENTS, OUTPUTS
+from slvsc_torch.errors import first_line
 from slvsc_torch.learning.adhdp import ACTOR_LOSSES, BELLMAN, CRITIC_RULES
 
 DEVICES = ("cpu", "cuda")
@@ -262,7 +263,7 @@ def build_target(key: str, entry: dict, plant=None, n_learners: int = 1):
         cause = exc
         while cause.__cause__ is not None:
             cause = cause.__cause__
-        reason = str(cause).strip().splitlines()[0] if str(cause).strip() else type(cause).__name__
+        reason = first_line(cause)
         unexpected = re.search(r"unexpected keyword argument '(\w+)'", reason)
         if unexpected:
             params = inspect.signature(cls).parameters.values()
@@ -308,7 +309,7 @@ def validate(data: dict) -> Config:
 
 def _one_line(exc: OmegaConfBaseException) -> str:
     key = getattr(exc, "full_key", None) or "config"
-    first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    first = first_line(exc)
     if "not in" in first or "Key '" in first:
         parent = key.rpartition(".")[0]
         node = _SECTIONS.get(parent) if parent else Config

@@ -27,6 +27,7 @@ from slvsc_torch.build import (
 )
 from slvsc_torch.config import Config, ConfigError, to_dict
 from slvsc_torch.control.controller import FrozenController
+from slvsc_torch.errors import first_line
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.io.plots import save_states_png, states_figure
 from slvsc_torch.io.tensorboard import TensorBoardLogger
@@ -122,7 +123,7 @@ def warm_start(controller, path: str) -> None:
         weights = {k: v for k, v in saved.state_dict().items() if k != "delta"}
         controller.load_state_dict({**controller.state_dict(), **weights})
     except (RuntimeError, ValueError, KeyError) as exc:
-        reason = str(exc).strip().splitlines()[0]
+        reason = first_line(exc)
         raise CheckpointError(f"init_from={path!r} does not fit this run's models: {reason}") from None
 
 
@@ -284,9 +285,7 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
     try:
         controller.load_state_dict(data["controller"])
     except (RuntimeError, KeyError) as exc:
-        raise CheckpointError(
-            f"checkpoint={path!r} does not match the config: {str(exc).splitlines()[0]}"
-        ) from None
+        raise CheckpointError(f"checkpoint={path!r} does not match the config: {first_line(exc)}") from None
     t0 = time.perf_counter()
     eval_steps = cfg.learners * cfg.eval.episodes * int(round(cfg.eval.episode_s / plant.tau))
     result = run_evaluation(cfg, plant, controller, compile=use_compile(cfg, eval_steps))
@@ -311,9 +310,7 @@ def evaluate_baseline(cfg: Config, entry: dict) -> dict:
         controller = instantiate(entry, plant=plant, n_learners=cfg.learners, _convert_="all")
     except Exception as exc:
         cause = exc.__cause__ or exc
-        raise ConfigError(
-            f"controller={entry!r} cannot be built: {str(cause).strip().splitlines()[0]}"
-        ) from None
+        raise ConfigError(f"controller={entry!r} cannot be built: {first_line(cause)}") from None
     t0 = time.perf_counter()
     result = run_evaluation(cfg, plant, controller)
     return {**result.summary(), "eval_wall_s": time.perf_counter() - t0, "controller": entry["_target_"]}

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import torch
 
+from slvsc_torch.errors import first_line
+
 FORMAT = "slvsc_torch.checkpoint"
 VERSION = 2  # 2: one learning engine's state, weights under "controller", their description under "models"
 
@@ -52,7 +54,7 @@ def load_checkpoint(
     try:
         data = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # truncated, corrupt, or not a torch file at all
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        reason = first_line(exc)
         raise CheckpointError(
             f"checkpoint={str(path)!r} cannot be read (truncated or corrupt?): {reason[:200]}"
         ) from None

@@ -31,6 +31,7 @@ import torch
 from torch import nn
 
 from slvsc_torch.control.controller import FrozenController, SelfLearningController
+from slvsc_torch.errors import first_line
 
 META_NAME = "slvsc_torch.json"
 TORCH_EXPORT, TORCHSCRIPT = "torch.export", "torchscript"
@@ -139,13 +140,8 @@ def _capture(
                 policy, (example,), dynamic_shapes={"x": {0: torch.export.Dim("batch", min=1)}}
             )
     except Exception as exc:  # any failure to capture: the caller falls back to TorchScript or says why
-        return None, _first_line(exc)
+        return None, first_line(exc, 200)
     return program, ""
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return (text.splitlines()[0] if text else type(exc).__name__)[:200]
 
 
 def load_exported(path: str | os.PathLike) -> tuple[nn.Module, dict]:
