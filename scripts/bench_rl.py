@@ -58,12 +58,11 @@ import numpy as np
 import torch
 import yaml
 
-from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of
+from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of, use_compile
 from slvsc_torch.config import Config, ConfigError, to_dict, validate
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
 from slvsc_torch.rng import STREAM_EVAL, random_states
-from slvsc_torch.runner import use_compile
 
 METHODS = ("slvsc", "ppo", "dqn")
 EVAL_SEED = 20120  # the test starts' seed: fixed, apart from every training seed

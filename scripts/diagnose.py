@@ -77,7 +77,7 @@ def learning(overrides: list[str]) -> None:
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
-    from slvsc_torch.runner import use_compile
+    from slvsc_torch.build import use_compile
 
     try:
         merged = OmegaConf.merge(OmegaConf.structured(Config()), OmegaConf.from_dotlist(overrides))

@@ -19,6 +19,18 @@ from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_CRITIC_INIT
 
+# ``compile="auto"`` compiles a step when learners x steps reach this (the default run's learning: 1.5 M,
+# its evaluation: 30 M): the compiled step saves 3.5-4.5 ms per step, which repays a warm-cache compile
+# (about 1 s) after some 250 steps and a cold one (43 s) after some 10,000 (docs/results.md).
+COMPILE_MIN_LEARNER_STEPS = 1_000_000
+
+
+def use_compile(cfg: Config, learner_steps: int) -> bool:
+    """Whether ``cfg.compile`` asks for the compiled step for a run of ``learner_steps``."""
+    if cfg.compile == "auto":
+        return learner_steps >= COMPILE_MIN_LEARNER_STEPS
+    return cfg.compile == "always"
+
 
 def dtype_of(cfg: Config) -> torch.dtype:
     return getattr(torch, cfg.dtype)
@@ -85,10 +97,13 @@ def run_evaluation(
     controller: SelfLearningController,
     start: torch.Tensor | None = None,
     record: bool = False,
-    compile: bool = False,
+    compile: bool | None = None,
 ) -> EvalResult:
-    """The evaluation protocol of ``cfg.eval`` on frozen controllers."""
+    """The evaluation protocol of ``cfg.eval`` on frozen controllers; ``compile=None`` decides by
+    ``cfg.compile`` (``use_compile`` on the learner-episode steps)."""
     e = cfg.eval
+    if compile is None:
+        compile = use_compile(cfg, controller.n_learners * e.episodes * int(round(e.episode_s / plant.tau)))
     return evaluate(
         controller,
         plant,

@@ -24,6 +24,7 @@ from slvsc_torch.build import (
     describe,
     dtype_of,
     run_evaluation,
+    use_compile,
 )
 from slvsc_torch.config import Config, ConfigError, to_dict
 from slvsc_torch.control.controller import FrozenController
@@ -35,9 +36,6 @@ from slvsc_torch.plants.base import out_of_bounds
 
 # Fields that may differ between a checkpoint and the run that continues or evaluates it.
 RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "compile")
-# ``compile="auto"`` compiles the learning step when learners x steps reach this: below it, the eager
-# step finishes before a warm-cache compile (about 3 s) would have paid for itself (docs/results.md).
-COMPILE_MIN_LEARNER_STEPS = 1_000_000
 SHAPE_FIELDS = ("plant._target_", "critic.model", "actor.model", "learners")
 
 
@@ -127,13 +125,6 @@ def warm_start(controller, path: str) -> None:
         raise CheckpointError(f"init_from={path!r} does not fit this run's models: {reason}") from None
 
 
-def use_compile(cfg: Config, learner_steps: int) -> bool:
-    """Whether ``cfg.compile`` asks for the compiled step for a run of ``learner_steps``."""
-    if cfg.compile == "auto":
-        return learner_steps >= COMPILE_MIN_LEARNER_STEPS
-    return cfg.compile == "always"
-
-
 def train(cfg: Config, out_dir: str | Path) -> dict:
     """Learn for ``cfg.learn_s``, freeze, evaluate; write checkpoints, TensorBoard, metrics and plot.
 
@@ -210,8 +201,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     learner.write_back()  # the learned weights into ``controller``
 
     t1 = time.perf_counter()
-    eval_steps = cfg.learners * cfg.eval.episodes * int(round(cfg.eval.episode_s / plant.tau))
-    result = run_evaluation(cfg, plant, controller, compile=use_compile(cfg, eval_steps))
+    result = run_evaluation(cfg, plant, controller)
     eval_wall = time.perf_counter() - t1
     figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
 
@@ -287,8 +277,7 @@ def evaluate_checkpoint(cfg: Config, path: str) -> dict:
     except (RuntimeError, KeyError) as exc:
         raise CheckpointError(f"checkpoint={path!r} does not match the config: {first_line(exc)}") from None
     t0 = time.perf_counter()
-    eval_steps = cfg.learners * cfg.eval.episodes * int(round(cfg.eval.episode_s / plant.tau))
-    result = run_evaluation(cfg, plant, controller, compile=use_compile(cfg, eval_steps))
+    result = run_evaluation(cfg, plant, controller)
     return {
         **result.summary(),
         "compile_s": result.compile_s,
@@ -312,5 +301,5 @@ def evaluate_baseline(cfg: Config, entry: dict) -> dict:
         cause = exc.__cause__ or exc
         raise ConfigError(f"controller={entry!r} cannot be built: {first_line(cause)}") from None
     t0 = time.perf_counter()
-    result = run_evaluation(cfg, plant, controller)
+    result = run_evaluation(cfg, plant, controller, compile=False)
     return {**result.summary(), "eval_wall_s": time.perf_counter() - t0, "controller": entry["_target_"]}
