@@ -34,7 +34,7 @@ from slvsc_torch.learning.adhdp import ACTOR_LOSSES, BELLMAN, CRITIC_RULES
 DEVICES = ("cpu", "cuda")
 DTYPES = ("float32", "float64")
 # whether the learning and evaluation steps run through torch.compile: "auto" compiles when the run is
-# long enough to repay the compile (slvsc_torch.runner.COMPILE_MIN_LEARNER_STEPS), "always", "never"
+# long enough to repay the compile (slvsc_torch.build.COMPILE_MIN_LEARNER_STEPS), "always", "never"
 COMPILE = ("auto", "always", "never")
 # the entries built by hydra.utils.instantiate, and the base class each must derive from
 TARGETS = {
