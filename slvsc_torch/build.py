@@ -63,14 +63,19 @@ def build_controller(
     return ctrl.to(device=cfg.device, dtype=dtype_of(cfg))
 
 
-def settings_of(cfg: Config) -> ADHDPSettings:
-    """The learning rule's settings from the config."""
+def settings_of(cfg: Config, tau: float) -> ADHDPSettings:
+    """The learning rule's settings from the config (``tau``: the plant's sampling period)."""
     return ADHDPSettings(
         gamma=cfg.gamma,
         lr_critic=cfg.lr_critic,
         lr_actor=cfg.lr_actor,
+        lr_decay_steps=0 if cfg.lr_decay_s is None else max(1, int(round(cfg.lr_decay_s / tau))),
+        lr_critic_final=cfg.lr_critic_final,
+        lr_actor_final=cfg.lr_actor_final,
         critic_cycles=cfg.critic.cycles,
         actor_cycles=cfg.actor.cycles,
+        critic_stop=cfg.critic.stop,
+        actor_stop=cfg.actor.stop,
         bellman=cfg.critic.bellman,
         failure_cost=cfg.failure.cost,
         replay=cfg.critic.replay,
@@ -88,7 +93,7 @@ def settings_of(cfg: Config) -> ADHDPSettings:
 def build_trainer(
     cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController, compile: bool = False
 ) -> Trainer:
-    rule = ADHDP(controller, plant, settings_of(cfg), seed=cfg.seed, dtype=dtype_of(cfg))
+    rule = ADHDP(controller, plant, settings_of(cfg, plant.tau), seed=cfg.seed, dtype=dtype_of(cfg))
     return Trainer(rule, compile=compile)
 
 

@@ -64,7 +64,8 @@ class CriticConfig:
     # J(x, u; Wc): a LearnerModule; linear (RBF(s) x (1, u)), linear_xu, quadratic, raw (paper), mlp
     model: dict[str, Any] = _target("slvsc_torch.control.critic.LinearCritic", centers=9, span=2.5)
     init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
-    cycles: int = 1  # critic updates per sampling step ("sgd")
+    cycles: int = 1  # critic updates per sampling step ("sgd"); with `stop`, at most this many
+    stop: float | None = None  # a learner's cycles end once its E_c = e_c^2/2 < stop (Si and Wang: 0.05)
     bellman: str = "semi_gradient"  # "semi_gradient" (target held fixed) or "residual" (both terms)
     rule: str = "sgd"  # "sgd": Eq. (16) gradient steps; "rls": recursive least-squares TD (linear critics)
     rls_p0: float = 1.0  # "rls": initial inverse-correlation matrix P_0 = rls_p0 I
@@ -80,7 +81,8 @@ class ActorConfig:
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
     init_std: float = 0.1
-    cycles: int = 1  # action-model updates per sampling step
+    cycles: int = 1  # action-model updates per sampling step; with `stop`, at most this many
+    stop: float | None = None  # a learner's cycles end once its E_a = J^2/2 < stop (Si and Wang: 0.005)
     loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
     explore: float = 0.05  # probability of flipping an applied force, during learning only
     update_on_failure: bool = False  # also update the action model on the step that fails (the paper's)
@@ -131,6 +133,11 @@ class Config:
     learning: bool = True  # false: weights stay at their initial values (the untrained baseline)
     lr_critic: float = 0.03  # l_c of Eq. (16)
     lr_actor: float = 0.03  # l_a of Eq. (18)
+    # Si and Wang's (2001) schedule: the step sizes fall linearly from lr_critic, lr_actor to the final
+    # ones over the first lr_decay_s seconds of learning, constant after; null: constant step sizes
+    lr_decay_s: float | None = None
+    lr_critic_final: float = 0.001
+    lr_actor_final: float = 0.001
     resume: str | None = None  # checkpoint to continue from
     init_from: str | None = None  # checkpoint whose weights start this run (under this run's config)
     # torch.compile the learning and evaluation steps: "auto" (when the run is long enough to repay it),
@@ -160,6 +167,10 @@ class Config:
         _positive("learn_s", self.learn_s)
         _positive("lr_critic", self.lr_critic)
         _positive("lr_actor", self.lr_actor)
+        if self.lr_decay_s is not None:
+            _positive("lr_decay_s", self.lr_decay_s)
+        _positive("lr_critic_final", self.lr_critic_final)
+        _positive("lr_actor_final", self.lr_actor_final)
         _one_of("compile", self.compile, COMPILE)
         plant = build_target("plant", self.plant)
         n = plant.n_coords
@@ -172,6 +183,8 @@ class Config:
         for prefix, group in (("critic", c), ("actor", a)):
             _non_negative(f"{prefix}.init_std", group.init_std)
             _at_least(f"{prefix}.cycles", group.cycles, 1)
+            if group.stop is not None:
+                _non_negative(f"{prefix}.stop", group.stop)
         _one_of("critic.bellman", c.bellman, BELLMAN)
         _one_of("critic.rule", c.rule, CRITIC_RULES)
         if c.rule == "rls" and not (hasattr(critic, "phi") and len(list(critic.parameters())) == 1):

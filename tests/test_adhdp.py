@@ -270,3 +270,66 @@ def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
         state.update(rule.update(state, x, u, x_next, U, failed))
     w_lstd = torch.linalg.solve(A, b.unsqueeze(-1)).squeeze(-1)
     torch.testing.assert_close(state["params"]["critic"]["W"], w_lstd, rtol=1e-6, atol=1e-6)
+
+
+@pytest.mark.parametrize("eager", [True, False])
+def test_si_and_wang_inner_cycles_stop_at_their_thresholds_with_the_decayed_step_size(eager):
+    """Up to K critic and K action steps per sampling step; a learner's cycles end once its E_c
+    (E_a) is below the threshold; the step sizes at sampling step n are the linear fall from l_c
+    (l_a) to the final ones over D steps. Each written out by hand, one learner at a time."""
+    K, D, N, T_C, T_A, FINAL = 40, 10, 4, 0.02, 1e-4, 0.001
+    ctrl = linear_surface_controller()
+    rule = rule_for(
+        ctrl, critic_cycles=K, actor_cycles=K, critic_stop=T_C, actor_stop=T_A, lr_decay_steps=D,
+        lr_critic_final=FINAL, lr_actor_final=FINAL,
+    )  # fmt: skip
+    rule.eager = eager
+    x, u, x_next, U, failed = transitions()
+    state = rule.init_state()
+    state["step"] = torch.tensor(N)
+    Wc0 = ctrl.critic.W.detach().numpy().copy()
+    Wa0 = ctrl.actor.W.detach().numpy()[:, 0, :].copy()
+    out = rule.update(state, x, u, x_next, U, failed)
+    lc, la = FINAL + (LC - FINAL) * (1 - N / D), FINAL + (LA - FINAL) * (1 - N / D)
+    K2, critic_steps = CENTERS**2, []
+    for i in range(3):
+        psi, psi_next = hand_psi(X[i]), hand_psi(x_next[i].numpy())
+        phi = np.concatenate([psi, psi * U_APPLIED[i][0] / F])
+        u_next = F if Wa0[i] @ hand_z(x_next[i].numpy()) >= 0 else -F
+        phi_next = np.concatenate([psi_next, psi_next * u_next / F])
+        Wc, n_steps = Wc0[i].copy(), 0
+        for _ in range(K):
+            target = COST if FAILED[i] else U_NEXT[i] + GAMMA * Wc @ phi_next  # held, recomputed
+            e_c = Wc @ phi - target
+            if 0.5 * e_c**2 < T_C:
+                break
+            Wc, n_steps = Wc - lc * e_c * phi, n_steps + 1
+        critic_steps.append(n_steps)
+        Wa, z = Wa0[i].copy(), hand_z(X[i])
+        for _ in range(K):
+            v = Wa @ z
+            J_a = Wc @ np.concatenate([psi, psi * (F if v >= 0 else -F) / F])
+            if 0.5 * J_a**2 < T_A:
+                break
+            Wa = Wa - la * J_a * (Wc[K2:] @ psi / F) * F * (1 - np.tanh(v) ** 2) * z
+        np.testing.assert_allclose(out["params"]["critic"]["W"][i].numpy(), Wc, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(out["params"]["actor"]["W"][i, 0].numpy(), Wa, rtol=1e-12, atol=1e-15)
+    assert 0 < min(critic_steps) < K and len(set(critic_steps)) > 1  # learners stop at their own cycle
+
+
+def test_a_zero_threshold_and_no_decay_are_the_plain_cycles_bit_for_bit():
+    ctrl = linear_surface_controller()
+    x, u, x_next, U, failed = transitions()
+    plain = rule_for(ctrl, critic_cycles=3, actor_cycles=3)
+    zero = rule_for(ctrl, critic_cycles=3, actor_cycles=3, critic_stop=0.0, actor_stop=0.0)
+    a = plain.update(plain.init_state(), x, u, x_next, U, failed)["params"]
+    b = zero.update(zero.init_state(), x, u, x_next, U, failed)["params"]
+    for k in ("critic", "actor"):
+        assert torch.equal(a[k]["W"], b[k]["W"])
+    decayed = rule_for(ctrl, lr_decay_steps=5)
+    state = decayed.init_state()
+    state["step"] = torch.tensor(5)  # the decay is over: the final step sizes
+    rate = decayed._rate(state["hyper"], "critic", state["step"])
+    assert rate.item() == pytest.approx(0.001, rel=1e-12)
+    state["step"] = torch.tensor(0)
+    assert decayed._rate(state["hyper"], "actor", state["step"]).item() == pytest.approx(LA, rel=1e-12)

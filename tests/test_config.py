@@ -136,6 +136,10 @@ BAD = [
     ("actor.loss", "huber", "actor.loss"),
     ("actor.explore", 1.5, "actor.explore"),
     ("threads", 0, "threads"),
+    ("critic.stop", -0.05, "critic.stop"),
+    ("actor.stop", -1.0, "actor.stop"),
+    ("lr_decay_s", 0.0, "lr_decay_s"),
+    ("lr_critic_final", 0.0, "lr_critic_final"),
 ]
 
 

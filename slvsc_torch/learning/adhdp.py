@@ -39,6 +39,13 @@ Options beyond the paper (each off by default, so the default is the paper's one
 - ``noise``: actuator and sensor noise (``slvsc_torch/noise.py``, Si and Wang's conditions): the
   controller acts on and learns from the sensors' reading, the plant steps with the delivered force,
   failure reads the true state.
+- ``critic_stop`` / ``actor_stop`` and ``lr_decay_steps`` (Si and Wang 2001's inner cycles): the
+  ``critic_cycles`` (``actor_cycles``) steps of one sampling step stop, per learner, once its error
+  ``E_c = e_c^2 / 2`` (``E_a``) is below the threshold, and the step sizes fall linearly from
+  ``lr_critic`` (``lr_actor``) to ``lr_critic_final`` (``lr_actor_final``) over the first
+  ``lr_decay_steps`` sampling steps, constant after. Si and Wang give the thresholds (0.05, 0.005),
+  the cycles (up to 50-80 and 100) and the rates (0.3 down to 0.001-0.005); the paper is silent, and
+  the linear shape of the decay is this project's reading of theirs.
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17).
 - ``critic_rule="rls"``: the critic weights of a critic linear in one weight tensor
   (``J = Wc . phi(x, u)``) are set by recursive least-squares temporal differences (RLS-TD, Bradtke
@@ -66,7 +73,11 @@ BELLMAN = ("semi_gradient", "residual")
 ACTOR_LOSSES = ("half_square", "J")
 CRITIC_RULES = ("sgd", "rls")
 
-HYPER = ("gamma", "lr_critic", "lr_actor", "failure_cost", "explore")  # float settings, state tensors
+# float settings, tensors of the state (None: not used)
+HYPER = (
+    "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "failure_cost", "explore",
+    "critic_stop", "actor_stop",
+)  # fmt: skip
 State = dict  # {"x", "step", "failures", "diverged", "params": {"critic", "actor"}, ...}
 
 
@@ -87,6 +98,11 @@ class ADHDPSettings:
     rls_forget: float = 1.0
     actor_on_failure: bool = True
     explore: float = 0.0
+    critic_stop: float | None = None  # a learner's critic cycles stop once its E_c is below this
+    actor_stop: float | None = None  # a learner's action cycles stop once its E_a is below this
+    lr_decay_steps: int = 0  # step sizes fall linearly to the *_final ones over this many steps (0: no)
+    lr_critic_final: float = 0.001
+    lr_actor_final: float = 0.001
     noise: Noise = Noise()  # actuator and sensor noise (slvsc_torch/noise.py); none by default
 
     def check(self) -> None:
@@ -103,6 +119,11 @@ class ADHDPSettings:
             raise ValueError("rls_p0 must be > 0 and rls_forget in (0, 1]")
         if not 0.0 <= self.explore <= 1.0:
             raise ValueError(f"explore={self.explore!r} is not allowed; it must be in [0, 1]")
+        for name in ("critic_stop", "actor_stop"):
+            if getattr(self, name) is not None and not getattr(self, name) >= 0.0:
+                raise ValueError(f"{name}={getattr(self, name)!r} is not allowed; it must be >= 0 or None")
+        if self.lr_decay_steps < 0 or not (self.lr_critic_final > 0 and self.lr_actor_final > 0):
+            raise ValueError("lr_decay_steps must be >= 0 and lr_critic_final, lr_actor_final > 0")
 
 
 def transition_cost(
@@ -147,7 +168,9 @@ class ADHDP:
         self.init_half_width = [float(w) for w in plant.init_half_width]  # the plant's spec
         self.limits = plant.failure_limits_tensor(torch.zeros((), dtype=dtype, device=self.device))
         self.learner_ids = torch.arange(controller.n_learners, device=self.device)
-        self.lazy_restart = False  # eager only: skip the restart draw on a step with no failure
+        # eager only (data-dependent shortcuts a compiled graph cannot take): skip the restart draw on
+        # a step with no failure, and end the inner cycles once every learner is below its threshold
+        self.eager = False
 
     # --- state ----------------------------------------------------------------------------------
     def init_state(self) -> State:
@@ -159,6 +182,8 @@ class ADHDP:
         # the float settings are tensors too (float64, cast where used, so that their values are the
         # Python numbers'): a sweep over gamma or the step sizes runs one compiled graph
         hyper = {k: getattr(st, k) for k in HYPER if getattr(st, k) is not None}
+        if st.lr_decay_steps == 0:  # constant step sizes: the final ones are not used
+            hyper.pop("lr_critic_final"), hyper.pop("lr_actor_final")
         hyper.update(st.noise.active)  # the noise levels switched on, e.g. "sensor_uniform"
         state = {
             "seed": seed,
@@ -236,7 +261,7 @@ class ADHDP:
                 stats = {"J": ctrl.J(y, u, params), "e_c": zeros, "e_a": zeros}
         new["step"] = step + 1
         new["failures"] = state["failures"] + failed.long()
-        if self.lazy_restart and not bool(failed.any()):
+        if self.eager and not bool(failed.any()):
             new["x"] = x_next
         else:
             new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, new["step"]), x_next)
@@ -267,24 +292,50 @@ class ADHDP:
                 h, pc, pa, state["P"], diverged, x, u, x_next, U_next, failed
             )
         else:
+            lr = self._rate(h, "critic", state["step"])
             for cycle in range(st.critic_cycles):
                 batch = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
                 grads, (J, e_c) = grad(self._critic_loss, has_aux=True)(pc, pa, h, *batch)
-                pc, diverged = self._sgd(pc, grads, h["lr_critic"], diverged)
+                done = self._below(h, "critic_stop", e_c)
+                if done is not None and self.eager and bool(done.all()):
+                    break
+                pc, diverged = self._sgd(pc, grads, lr, diverged, done)
             J, e_c = J[:, 0], e_c[:, 0]
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
-            hold = None if st.actor_on_failure else failed
+            lr = self._rate(h, "actor", state["step"])
             for cycle in range(st.actor_cycles):
                 bx = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)
                 bx = bx[0]
                 grads, J_a = grad(self._actor_loss, has_aux=True)(pa, pc, bx)
-                pa, diverged = self._sgd(pa, grads, h["lr_actor"], diverged, hold)
                 e_a = J_a[:, 0]
+                done = self._below(h, "actor_stop", J_a)
+                hold = done if st.actor_on_failure else failed if done is None else failed | done
+                if done is not None and self.eager and bool(hold.all()):
+                    break
+                pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
         out["params"] = {"critic": pc, "actor": pa}
         out["diverged"] = diverged
         out["stats"] = {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
         return out
+
+    def _rate(self, h, model: str, step: torch.Tensor) -> torch.Tensor:
+        """The step size of sampling step ``step``: ``lr_<model>``, or its linear fall to
+        ``lr_<model>_final`` over the first ``lr_decay_steps`` steps (Si and Wang's schedule)."""
+        lr = h[f"lr_{model}"]
+        if self.settings.lr_decay_steps == 0:
+            return lr
+        left = torch.clamp(1.0 - step.double() / self.settings.lr_decay_steps, min=0.0)
+        final = h[f"lr_{model}_final"]
+        return final + (lr - final) * left
+
+    @staticmethod
+    def _below(h, name: str, err: torch.Tensor) -> torch.Tensor | None:
+        """Per learner, whether ``mean_batch err^2 / 2`` is below the threshold ``name`` (None: no
+        threshold): Si and Wang's stopping rule of the inner cycles."""
+        if name not in h:
+            return None
+        return 0.5 * (err**2).mean(1) < h[name].to(err.dtype)
 
     def _target(self, h, pc, pa, x_next, U_next, failed) -> torch.Tensor:
         """``U_{n+1} + gamma J(x_{n+1}, u_{n+1})``, or ``failure_cost`` where the trial failed."""

@@ -34,7 +34,7 @@ class Trainer:
         self.state = rule.init_state()
         self.compile_s = 0.0
         self._fns: dict[bool, object] = {}
-        rule.lazy_restart = not self.compiled
+        rule.eager = not self.compiled
 
     # --- views of the state -----------------------------------------------------------------------
     @property
