@@ -43,9 +43,9 @@ Options beyond the paper (each off by default, so the default is the paper's one
   ``critic_cycles`` (``actor_cycles``) steps of one sampling step stop, per learner, once its error
   ``E_c = e_c^2 / 2`` (``E_a``) is below the threshold, and the step sizes fall linearly from
   ``lr_critic`` (``lr_actor``) to ``lr_critic_final`` (``lr_actor_final``) over the first
-  ``lr_decay_steps`` sampling steps, constant after. Si and Wang give the thresholds (0.05, 0.005),
-  the cycles (up to 50-80 and 100) and the rates (0.3 down to 0.001-0.005); the paper is silent, and
-  the linear shape of the decay is this project's reading of theirs.
+  ``lr_decay_steps`` sampling steps, constant after. Si and Wang use thresholds 0.05 and 0.005, up
+  to 80 and 100 cycles, and rates decaying from 0.3 to 0.001; the paper is silent, and the linear
+  shape of the decay is this project's reading (docs/results.md measures the rule: it lost).
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17).
 - ``critic_rule="rls"``: the critic weights of a critic linear in one weight tensor
   (``J = Wc . phi(x, u)``) are set by recursive least-squares temporal differences (RLS-TD, Bradtke
