@@ -2,6 +2,8 @@
 
 Reads every ``SWEEP_DIR/*/metrics.json`` with the job's overrides (``.hydra/overrides.yaml``) and
 writes ``SWEEP_DIR/summary.csv`` and ``SWEEP_DIR/summary.md``; the markdown table is also printed.
+The per-coordinate columns (``final_abs_<name>_max``) are those of the plants in the sweep, named by
+their spec (the cart-pole's ``theta``, the arm's ``theta1`` and ``theta2``, ...).
 """
 
 from __future__ import annotations
@@ -12,15 +14,8 @@ import json
 import sys
 from pathlib import Path
 
-COLUMNS = (
-    "success_rate",
-    "success_ci95",
-    "failures_mean",
-    "final_abs_theta_max",
-    "learner_steps_per_s",
-    "wall_s",
-    "diverged",
-)
+COLUMNS = ("success_rate", "success_ci95", "no_failure_rate", "failures_mean")
+TAIL = ("learner_steps_per_s", "wall_s", "diverged")
 
 
 def read_overrides(job: Path) -> str:
@@ -32,13 +27,15 @@ def read_overrides(job: Path) -> str:
 
 
 def collect(sweep: Path) -> list[dict]:
+    files = sorted(sweep.glob("*/metrics.json"), key=lambda p: (len(p.parent.name), p.parent.name))
+    runs = [(f.parent, json.loads(f.read_text())) for f in files]
+    per_coordinate = []  # every plant's final_abs_<name>_max, in order of first appearance
+    for _, metrics in runs:
+        per_coordinate += [k for k in metrics if k.startswith("final_abs_") and k not in per_coordinate]
     rows = []
-    for metrics_file in sorted(
-        sweep.glob("*/metrics.json"), key=lambda p: (len(p.parent.name), p.parent.name)
-    ):
-        metrics = json.loads(metrics_file.read_text())
-        row = {"job": metrics_file.parent.name, "overrides": read_overrides(metrics_file.parent)}
-        row.update({k: metrics.get(k) for k in COLUMNS})
+    for job, metrics in runs:
+        row = {"job": job.name, "overrides": read_overrides(job)}
+        row.update({k: metrics.get(k) for k in (*COLUMNS, *per_coordinate, *TAIL)})
         rows.append(row)
     return rows
 

@@ -161,6 +161,25 @@ def test_joblib_sweep_refuses_more_jobs_times_threads_than_cores(n_jobs, threads
     assert parallel_threads_error(False, joblib, 8, 2) is None  # a single run is not a sweep
 
 
+def test_collect_names_each_plants_own_coordinates(tmp_path):
+    """A sweep over plants gets every plant's per-coordinate column, named by its spec, and no
+    cart-pole column it did not produce."""
+    for job, metrics in {
+        "0": {"success_rate": 0.9, "final_abs_theta_max": 0.03},
+        "1": {"success_rate": 0.5, "final_abs_theta1_max": 0.2, "final_abs_theta2_max": 0.1},
+    }.items():
+        (tmp_path / job).mkdir()
+        (tmp_path / job / "metrics.json").write_text(json.dumps(metrics))
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "collect.py"), str(tmp_path)],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    lines = proc.stdout.splitlines()
+    header, arm_row = lines[0], lines[3]
+    assert "final_abs_theta_max | final_abs_theta1_max | final_abs_theta2_max" in header
+    assert "| 0.2 | 0.1 |" in arm_row
+
+
 def test_collect_reports_a_folder_that_is_not_a_sweep(tmp_path):
     proc = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "collect.py"), str(tmp_path)], capture_output=True, text=True
