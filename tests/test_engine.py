@@ -104,3 +104,23 @@ def test_the_compiled_step_computes_what_the_eager_step_computes(case):
     for kind, params in eager.state["params"].items():
         for name, w in params.items():
             torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-11)
+
+
+@pytest.mark.slow  # compiles its own graph (about a minute on 2 cores)
+def test_the_compiled_step_runs_si_and_wangs_cycles_as_the_eager_step_ends_them():
+    """The eager step ends a sampling step's cycles once every learner is below its threshold; the
+    compiled graph runs them all with those learners held: the same numbers. (At these thresholds the
+    eager step ends 149 of the 360 critic cycles and 5 of the 240 action cycles early.)"""
+    inner = dict(critic_cycles=6, actor_cycles=4, critic_stop=0.2, actor_stop=0.5, lr_decay_steps=30,
+                 lr_critic_final=0.005, lr_actor_final=0.01)  # fmt: skip
+    eager, compiled = (
+        make_trainer("linear-surface", **inner),
+        make_trainer("linear-surface", compile=True, **inner),
+    )
+    a, b = run(eager), run(compiled)
+    assert torch.equal(a["failed"], b["failed"]) and a["failed"].any()
+    for key in ("J", "e_c", "e_a"):
+        torch.testing.assert_close(b[key], a[key], rtol=1e-9, atol=1e-11, msg=key)
+    for kind, params in eager.state["params"].items():
+        for name, w in params.items():
+            torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-11)
