@@ -272,16 +272,18 @@ def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
     torch.testing.assert_close(state["params"]["critic"]["W"], w_lstd, rtol=1e-6, atol=1e-6)
 
 
+@pytest.mark.parametrize("on_failure", [True, False])
 @pytest.mark.parametrize("eager", [True, False])
-def test_si_and_wang_inner_cycles_stop_at_their_thresholds_with_the_decayed_step_size(eager):
+def test_si_and_wang_inner_cycles_stop_at_their_thresholds_with_the_decayed_step_size(eager, on_failure):
     """Up to K critic and K action steps per sampling step; a learner's cycles end once its E_c
-    (E_a) is below the threshold; the step sizes at sampling step n are the linear fall from l_c
-    (l_a) to the final ones over D steps. Each written out by hand, one learner at a time."""
-    K, D, N, T_C, T_A, FINAL = 40, 10, 4, 0.02, 1e-4, 0.001
+    (E_a) is below the threshold (the eager step then ends them for all, the graph holds each);
+    the step sizes at sampling step n are the linear fall from l_c (l_a) to the final ones over D
+    steps; a failing learner's action model is held when asked to. Each written out by hand."""
+    K, D, N, T_C, T_A, FINAL = 40, 10, 4, 0.2, 0.3, 0.001
     ctrl = linear_surface_controller()
     rule = rule_for(
         ctrl, critic_cycles=K, actor_cycles=K, critic_stop=T_C, actor_stop=T_A, lr_decay_steps=D,
-        lr_critic_final=FINAL, lr_actor_final=FINAL,
+        lr_critic_final=FINAL, lr_actor_final=FINAL, actor_on_failure=on_failure,
     )  # fmt: skip
     rule.eager = eager
     x, u, x_next, U, failed = transitions()
@@ -291,7 +293,7 @@ def test_si_and_wang_inner_cycles_stop_at_their_thresholds_with_the_decayed_step
     Wa0 = ctrl.actor.W.detach().numpy()[:, 0, :].copy()
     out = rule.update(state, x, u, x_next, U, failed)
     lc, la = FINAL + (LC - FINAL) * (1 - N / D), FINAL + (LA - FINAL) * (1 - N / D)
-    K2, critic_steps = CENTERS**2, []
+    K2, critic_steps, actor_steps = CENTERS**2, [], []
     for i in range(3):
         psi, psi_next = hand_psi(X[i]), hand_psi(x_next[i].numpy())
         phi = np.concatenate([psi, psi * U_APPLIED[i][0] / F])
@@ -305,16 +307,20 @@ def test_si_and_wang_inner_cycles_stop_at_their_thresholds_with_the_decayed_step
                 break
             Wc, n_steps = Wc - lc * e_c * phi, n_steps + 1
         critic_steps.append(n_steps)
-        Wa, z = Wa0[i].copy(), hand_z(X[i])
-        for _ in range(K):
+        Wa, z, n_steps = Wa0[i].copy(), hand_z(X[i]), 0
+        for _ in range(0 if FAILED[i] and not on_failure else K):
             v = Wa @ z
             J_a = Wc @ np.concatenate([psi, psi * (F if v >= 0 else -F) / F])
             if 0.5 * J_a**2 < T_A:
                 break
-            Wa = Wa - la * J_a * (Wc[K2:] @ psi / F) * F * (1 - np.tanh(v) ** 2) * z
+            Wa, n_steps = Wa - la * J_a * (Wc[K2:] @ psi / F) * F * (1 - np.tanh(v) ** 2) * z, n_steps + 1
+        actor_steps.append(n_steps)
         np.testing.assert_allclose(out["params"]["critic"]["W"][i].numpy(), Wc, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(out["params"]["actor"]["W"][i, 0].numpy(), Wa, rtol=1e-12, atol=1e-15)
-    assert 0 < min(critic_steps) < K and len(set(critic_steps)) > 1  # learners stop at their own cycle
+    # every learner stops at a cycle of its own before K (so the eager step ends the loop), and the
+    # action thresholds bind for some learners and not others
+    assert min(critic_steps) > 0 and max(critic_steps) < K and len(set(critic_steps)) == 3
+    assert min(actor_steps) == 0 and max(actor_steps) > 0
 
 
 def test_a_zero_threshold_and_no_decay_are_the_plain_cycles_bit_for_bit():
@@ -333,3 +339,15 @@ def test_a_zero_threshold_and_no_decay_are_the_plain_cycles_bit_for_bit():
     assert rate.item() == pytest.approx(0.001, rel=1e-12)
     state["step"] = torch.tensor(0)
     assert decayed._rate(state["hyper"], "actor", state["step"]).item() == pytest.approx(LA, rel=1e-12)
+
+
+def test_a_one_transition_replay_buffer_replays_the_current_transition():
+    """With ``replay=1`` the buffer holds only the transition just seen, so every replayed draw is
+    that transition and the batch mean is the one-transition update."""
+    ctrl = linear_surface_controller()
+    x, u, x_next, U, failed = transitions()
+    plain, one = rule_for(ctrl, critic_cycles=2), rule_for(ctrl, critic_cycles=2, replay=1, replay_batch=3)
+    a = plain.update(plain.init_state(), x, u, x_next, U, failed)["params"]
+    b = one.update(one.init_state(), x, u, x_next, U, failed)["params"]
+    for k in ("critic", "actor"):
+        torch.testing.assert_close(b[k]["W"], a[k]["W"], rtol=1e-12, atol=1e-15)

@@ -52,8 +52,9 @@ Options beyond the paper (each off by default, so the default is the paper's one
   and Barto 1996) instead of the gradient step of Eq. (16): after every transition ``Wc`` is the
   least-squares fixed point of the Bellman error Eq. (15) over all transitions seen (forgetting factor
   ``rls_forget``). It is a separate rule because it is not a gradient step: it keeps a matrix
-  ``P`` per learner (float64) that no autograd path produces. ``lr_critic`` and ``critic_cycles`` are
-  not used; the action model still learns by Eq. (17)-(18) through this critic.
+  ``P`` per learner (float64) that no autograd path produces. ``lr_critic`` (and its decay),
+  ``critic_cycles`` and ``critic_stop`` are not used; the action model still learns by Eq. (17)-(18)
+  through this critic.
 """
 
 from __future__ import annotations
@@ -309,10 +310,12 @@ class ADHDP:
                 bx = bx[0]
                 grads, J_a = grad(self._actor_loss, has_aux=True)(pa, pc, bx)
                 e_a = J_a[:, 0]
+                hold = None if st.actor_on_failure else failed
                 done = self._below(h, "actor_stop", J_a)
-                hold = done if st.actor_on_failure else failed if done is None else failed | done
-                if done is not None and self.eager and bool(hold.all()):
-                    break
+                if done is not None:
+                    hold = done if hold is None else hold | done
+                    if self.eager and bool(hold.all()):
+                        break
                 pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
         out["params"] = {"critic": pc, "actor": pa}
         out["diverged"] = diverged
