@@ -17,9 +17,10 @@ from tests.conftest import small_config
 from tests.test_adhdp import trainer
 from tests.test_runs import QUICK, ROOT, run_script
 
+LEARN_S = 20.0  # 1000 steps: the kill, 0.3 s after the first checkpoint (step 25), lands mid-run
 LONG = [
     "learners=8",
-    "learn_s=40",
+    f"learn_s={LEARN_S}",
     "checkpoint.every_s=0.5",
     "eval.episodes=1",
     "eval.episode_s=1.0",
@@ -28,10 +29,13 @@ LONG = [
 ]
 
 
-def reference(tmp_path):
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The uninterrupted run both kill tests compare with (computed once)."""
+    tmp_path = tmp_path_factory.mktemp("uninterrupted")
     cfg = small_config(
         learners=8,
-        learn_s=40.0,
+        learn_s=LEARN_S,
         **{
             "checkpoint.every_s": 0.5,
             "eval.episodes": 1,
@@ -63,12 +67,12 @@ def start_and_kill(tmp_path, sig):
     return proc.returncode, err, ckpt
 
 
-def resume_and_compare(tmp_path, ckpt):
+def resume_and_compare(tmp_path, ckpt, reference):
     saved_step = load_checkpoint(ckpt)["step"]
-    assert 0 < saved_step < 2000, "the kill should land mid-run"
+    assert 0 < saved_step < round(LEARN_S / 0.02), "the kill should land mid-run"
     out = tmp_path / "resumed"
     run_script("train.py", f"resume={ckpt}", f"hydra.run.dir={out}")
-    ref, ref_metrics = reference(tmp_path)
+    ref, ref_metrics = reference
     got = load_checkpoint(out / "checkpoints" / "last.pt")
     for key, value in ref["controller"].items():
         assert torch.equal(value, got["controller"][key]), key
@@ -78,18 +82,18 @@ def resume_and_compare(tmp_path, ckpt):
         assert metrics[key] == ref_metrics[key], key
 
 
-def test_sigterm_writes_a_final_checkpoint_exits_cleanly_and_resumes_bit_for_bit(tmp_path):
+def test_sigterm_writes_a_final_checkpoint_exits_cleanly_and_resumes_bit_for_bit(tmp_path, reference):
     code, err, ckpt = start_and_kill(tmp_path, signal.SIGTERM)
     assert code == 128 + signal.SIGTERM
     assert "Traceback" not in err and "interrupted by SIGTERM" in err
-    resume_and_compare(tmp_path, ckpt)
+    resume_and_compare(tmp_path, ckpt, reference)
 
 
-def test_after_kill_9_resume_continues_from_the_last_periodic_checkpoint_bit_for_bit(tmp_path):
+def test_after_kill_9_resume_continues_from_the_last_periodic_checkpoint_bit_for_bit(tmp_path, reference):
     code, _, ckpt = start_and_kill(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
     assert [p.name for p in ckpt.parent.iterdir()] == ["last.pt"] or ckpt.is_file()
-    resume_and_compare(tmp_path, ckpt)
+    resume_and_compare(tmp_path, ckpt, reference)
 
 
 def test_a_non_finite_plant_state_is_a_failure_that_restarts_the_trial_and_spares_the_weights():
