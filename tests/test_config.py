@@ -136,6 +136,7 @@ BAD = [
     ("actor.loss", "huber", "actor.loss"),
     ("actor.explore", 1.5, "actor.explore"),
     ("threads", 0, "threads"),
+    ("compile", "sometimes", "compile"),
     ("critic.stop", -0.05, "critic.stop"),
     ("actor.stop", -1.0, "actor.stop"),
     ("lr_decay_s", 0.0, "lr_decay_s"),

@@ -110,14 +110,13 @@ def test_diagnose_refuses_a_missing_checkpoint_in_one_line(tmp_path):
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
 
 
+# the script's path for a bad config value and for a bad checkpoint path; every field's own message is
+# checked in-process by tests/test_config.py (test_a_bad_value_is_one_line_naming_the_field_...)
 @pytest.mark.parametrize(
     ("args", "phrase"),
     [
         (["gamma=1.5"], "gamma=1.5 is not allowed"),
-        (["surface.delta=[1.0]"], "surface.delta=[1.0] is not allowed"),
-        (["plant.integrator=leapfrog"], "plant.integrator='leapfrog' is not known"),
         (["resume=/nonexistent/last.pt"], "does not exist"),
-        (["compile=sometimes"], "compile='sometimes' is not known"),
     ],
 )
 def test_bad_input_to_train_is_one_line_and_a_nonzero_exit(args, phrase, tmp_path):
