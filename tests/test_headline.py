@@ -10,25 +10,17 @@ Measured on CPU (seed 7), the same at commits a732ea5 and 78edf6c (the rewritten
 0.05 leave 6, 47 and 8 learners of 200 of room. About 30 s in all on one core.
 """
 
-from pathlib import Path
-
 import pytest
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from slvsc_torch.config import validate
 from slvsc_torch.runner import train
+from tests.test_config import composed
 
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
 COMMON = ["learners=200", "seed=7", "log.tensorboard=false", "log.progress=false"]
 
 
 def success_rate(overrides, out):
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[*COMMON, *overrides])
-    data = OmegaConf.to_container(cfg, resolve=True)
-    data.pop("hydra", None)
-    metrics = train(validate(data), out)
+    metrics = train(validate(composed([*COMMON, *overrides])), out)
     assert metrics["n_learners"] == 200
     return metrics["success_rate"]
 

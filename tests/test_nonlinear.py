@@ -6,20 +6,16 @@ of learning, 0.190 with learning off. The thresholds 0.8 and 0.4 leave 19 and 42
 together about 40 s on 2 cores with a warm compile cache (the evaluation compiles; cold, minutes).
 """
 
-from pathlib import Path
-
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from slvsc_torch.build import build_controller, controller_from, describe
 from slvsc_torch.config import Config, ConfigError, to_dict, validate
 from slvsc_torch.control.actor import MLPActor
 from slvsc_torch.control.critic import MLPCritic
 from slvsc_torch.runner import train
+from tests.test_config import composed
 
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
 CRITIC = "slvsc_torch.control.critic."
 LEARNED, UNTRAINED = 0.8, 0.4
 
@@ -84,16 +80,8 @@ def test_a_bad_mlp_option_is_one_line_naming_the_field(field, value):
     assert "\n" not in message and message.startswith(f"critic.model.{field}=")
 
 
-def composed(overrides):
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
-    data = OmegaConf.to_container(cfg, resolve=True)
-    data.pop("hydra", None)
-    return validate(data)
-
-
 def test_the_shipped_option_rebuilds_from_its_checkpoint_description():
-    cfg = composed(["critic=mlp", "actor=mlp", "learners=4", "dtype=float64"])
+    cfg = validate(composed(["critic=mlp", "actor=mlp", "learners=4", "dtype=float64"]))
     assert cfg.critic.cycles == 3 and cfg.critic.model["symmetric"] and not cfg.actor.model["bias"]
     ctrl = build_controller(cfg)
     again = controller_from(describe(ctrl), ctrl.state_dict())
@@ -106,15 +94,9 @@ def test_the_shipped_option_rebuilds_from_its_checkpoint_description():
 
 
 def success_rate(overrides, out, learners=200, seed=7):
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose(
-            config_name="config",
-            overrides=[f"learners={learners}", f"seed={seed}", "log.tensorboard=false", "log.progress=false",
-                       "critic=mlp", "actor=mlp", *overrides],
-        )  # fmt: skip
-    data = OmegaConf.to_container(cfg, resolve=True)
-    data.pop("hydra", None)
-    return train(validate(data), out)["success_rate"]
+    cfg = validate(composed([f"learners={learners}", f"seed={seed}", "log.tensorboard=false",
+                             "log.progress=false", "critic=mlp", "actor=mlp", *overrides]))  # fmt: skip
+    return train(cfg, out)["success_rate"]
 
 
 @pytest.mark.slow
