@@ -22,6 +22,15 @@ on how many there are; it is measured on at most ``--plain-learners`` of them.
     python scripts/bench_learn.py --quick          # fewer repeats, learners 1, 256, 4096
     python scripts/bench_learn.py --impl bc --learners 1 4096 --device cuda
     python scripts/bench_learn.py --memory         # peak RSS after 30 s and 300 s of learning
+    python scripts/bench_learn.py --against be3dcaa --learners 1 4096   # side by side with a commit
+    python scripts/bench_learn.py --against be3dcaa --train --cold      # whole train.py runs, too
+
+``--against REV`` checks REV out in a temporary git worktree and times each case through each tree's
+own ``scripts/train.py``, the two trees alternating, so that both see the same machine at the same
+hour: learner steps per second from the difference of a short and a long run (``--learn-s``; the
+compile, imports and evaluation cancel), the whole default run from the shell with inductor's cache
+warm (``--train``) and from an empty cache (``--cold``). ``--against-override`` adds overrides for
+REV alone (``engine=fused_compiled`` selects the hand-derived engine at 70e5ed2).
 """
 
 from __future__ import annotations
@@ -30,11 +39,15 @@ import os
 import sys
 import tempfile
 
-if "--warm-cache" not in sys.argv:  # compile times from cold: inductor's caches in a fresh folder
+# compile times from cold: inductor's caches in a fresh folder (--against: the machine's own cache)
+if "--warm-cache" not in sys.argv and "--against" not in sys.argv:
     os.environ["TORCHINDUCTOR_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench_learn_inductor_")
 
 import argparse
+import contextlib
+import json
 import platform
+import re
 import resource
 import statistics
 import subprocess
@@ -428,6 +441,131 @@ def memory(args) -> None:
     print(f"\n{machine_line(args, load_start, os.getloadavg())}")
 
 
+# --- side by side with another revision: --against REV ------------------------------------------
+# Each case runs through each tree's own scripts/train.py, so any revision with that script compares:
+# the learning loop as a user meets it (the loop around the step included), with nothing of this
+# tree's code in the other tree's numbers.
+QUIET = ["eval.episodes=1", "eval.episode_s=1.0", "eval.settle_s=0.5", "log.tensorboard=false"]
+QUIET += ["checkpoint.every_s=100000"]
+
+
+@contextlib.contextmanager
+def worktree(rev: str):
+    """REV checked out (detached) in a temporary git worktree, removed afterwards."""
+    folder = Path(tempfile.mkdtemp(prefix="bench_against_"))
+    try:
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(folder), rev],
+                       check=True, capture_output=True, text=True)  # fmt: skip
+    except subprocess.CalledProcessError as exc:
+        raise SystemExit(f"--against {rev!r}: git worktree add failed: {exc.stderr.strip()}") from None
+    try:
+        yield folder
+    finally:
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(folder)], check=False)
+
+
+def tree_env(tree: Path, cache: str | None) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    if cache is not None:
+        env["TORCHINDUCTOR_CACHE_DIR"] = cache
+    return env
+
+
+def check_imports_from(tree: Path) -> None:
+    """The child processes must import ``slvsc_torch`` from ``tree``, not from an installed copy."""
+    out = subprocess.run([sys.executable, "-c", "import slvsc_torch; print(slvsc_torch.__file__)"],
+                         env=tree_env(tree, None), capture_output=True, text=True, check=True)  # fmt: skip
+    where = Path(out.stdout.strip()).resolve()
+    if tree.resolve() not in where.parents:
+        raise SystemExit(f"bench_learn: in {tree} slvsc_torch imports from {where}; uninstall that copy")
+
+
+def tree_overrides(tree: Path) -> list[str]:
+    """``compile=always`` where the tree's config has a ``compile`` field (older ones compile by engine)."""
+    text = (tree / "slvsc_torch" / "config.py").read_text()
+    return ["compile=always"] if re.search(r"^\s+compile: str", text, re.M) else []
+
+
+def train_run(tree: Path, overrides: list[str], cache: str | None = None) -> tuple[float, dict]:
+    """One ``scripts/train.py`` of ``tree`` in a fresh process: its wall seconds and its metrics.json."""
+    with tempfile.TemporaryDirectory(prefix="bench_run_") as out:
+        cmd = [sys.executable, str(tree / "scripts" / "train.py"), *overrides, f"hydra.run.dir={out}"]
+        t = time.perf_counter()
+        done = subprocess.run(cmd, cwd=tree, env=tree_env(tree, cache), capture_output=True, text=True)
+        wall = time.perf_counter() - t
+        if done.returncode != 0:
+            tail = (done.stderr.strip().splitlines() or ["?"])[-1]
+            raise SystemExit(f"bench_learn: {' '.join(cmd[1:3])} failed in {tree}: {tail}")
+        return wall, json.loads((Path(out) / "metrics.json").read_text())
+
+
+def loop_rate(tree: Path, extra: list[str], learners: int, lengths: list[float], threads: int) -> float:
+    """Learner steps per second of the learning loop: the difference of a short and a long run."""
+    runs = []
+    for learn_s in lengths:
+        over = [f"learners={learners}", f"learn_s={learn_s:g}", f"threads={threads}", *QUIET, *extra]
+        runs.append(train_run(tree, over)[1])
+    steps = runs[1]["learn_steps"] - runs[0]["learn_steps"]
+    return learners * steps / (runs[1]["learn_wall_s"] - runs[0]["learn_wall_s"])
+
+
+def against(args) -> None:
+    load_start = os.getloadavg()
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                          capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    label = head + ("+changes" if dirty else "")
+    rows = []
+    with worktree(args.against) as other:
+        trees = {"rev": other, "head": ROOT}
+        for tree in trees.values():
+            check_imports_from(tree)
+        extra = {k: [*tree_overrides(t), *args.override] for k, t in trees.items()}
+        extra["rev"] += args.against_override
+
+        def alternate(measure, what: str):
+            for k in trees:  # a first, untimed run of each: inductor's cache then holds both trees' graphs
+                measure(k)
+            got = {"rev": [], "head": []}
+            for r in range(args.repeats):
+                for k in ("rev", "head") if r % 2 == 0 else ("head", "rev"):
+                    got[k].append(measure(k))
+                    print(f"  {what} {k} repeat {r}: {got[k][-1]:.4g}", file=sys.stderr, flush=True)
+            return statistics.median(got["rev"]), statistics.median(got["head"])
+
+        for n in args.learners or [1, 4096]:
+            rev, new = alternate(lambda k, n=n: loop_rate(trees[k], extra[k], n, args.learn_s, args.threads),
+                                 f"N={n}")  # fmt: skip
+            rows.append((f"learner steps/s, N={n} (learning loop)", rev, new, new / rev, fmt_rate))
+            ms = lambda r, n=n: f"{1e3 * n / r:.4f}"  # noqa: E731
+            rows.append((f"ms per step, N={n}", rev, new, rev / new, None, ms))
+        # the whole default run: each tree's own compile default, only the user's overrides
+        plain = {k: [x for x in v if x != "compile=always"] for k, v in extra.items()}
+        if args.train:
+            rev, new = alternate(lambda k: train_run(trees[k], plain[k])[0], "train.py warm")
+            rows.append(("`python scripts/train.py` wall s, warm cache", rev, new, rev / new, None))
+        if args.cold:
+
+            def cold(k):
+                with tempfile.TemporaryDirectory(prefix="bench_cold_inductor_") as cache:
+                    return train_run(trees[k], plain[k], cache=cache)[0]
+
+            rev, new = alternate(cold, "train.py cold")
+            rows.append(("`python scripts/train.py` wall s, empty inductor cache", rev, new, rev / new, None))
+    load_end = os.getloadavg()
+    print(f"## {label} against {args.against}, side by side (medians of {args.repeats}, alternating)\n")
+    print(machine_line(args, load_start, load_end) + "  ")
+    only = [f"[{args.against} only: {' '.join(args.against_override)}]"] if args.against_override else []
+    over = " ".join(args.override + only) or "none"
+    print(f"Overrides: {over}; loop rates from learn_s={args.learn_s[0]:g} and {args.learn_s[1]:g}.\n")
+    print(f"| measure | {args.against} | {label} | speed-up of {label} |")
+    print("| --- | --- | --- | --- |")
+    for name, rev, new, ratio, fmt, *rest in rows:
+        f = rest[0] if rest else (fmt or (lambda v: f"{v:.1f}"))
+        print(f"| {name} | {f(rev)} | {f(new)} | {ratio:.2f}x |")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="3 repeats of ~0.2 s, learners 1, 256, 4096")
@@ -453,6 +591,12 @@ def main() -> None:
     p.add_argument(
         "--warm-cache", action="store_true", help="reuse inductor's cache (cold compile times then lie)"
     )
+    p.add_argument("--against", metavar="REV", help="time each case beside REV's train.py (a git revision)")
+    p.add_argument("--against-override", nargs="*", default=[], help="--against: overrides for REV alone")
+    p.add_argument("--override", nargs="*", default=[], help="--against: overrides for both trees")
+    p.add_argument("--learn-s", nargs=2, type=float, default=[5.0, 15.0], help="--against: short, long run")
+    p.add_argument("--train", action="store_true", help="--against: the default train.py, warm cache")
+    p.add_argument("--cold", action="store_true", help="--against: the default train.py, empty cache")
     p.add_argument("--memory-child", type=float, default=None, dest="child_seconds", help=argparse.SUPPRESS)
     args = p.parse_args()
     unknown = sorted(set(args.impl) - set(IMPLEMENTATIONS))
@@ -468,6 +612,9 @@ def main() -> None:
         return memory_child(args)
     if args.memory:
         return memory(args)
+    if args.against:
+        args.repeats = args.repeats or 3
+        return against(args)
     sizes = args.learners or ([1, 256, 4096] if args.quick else [1, 256, 4096, 65536])
     args.repeats = args.repeats or (3 if args.quick else 5)
     args.seconds = args.seconds or (0.2 if args.quick else 0.5)

@@ -6,6 +6,16 @@ builds its step as a closure of the same code, so the ninth one in a process wou
 ``compile_step`` therefore compiles a private copy of the function (same code, its own code object),
 whose cache lives and dies with it; inductor's on-disk cache still makes a second compile of the same
 graph take about a second instead of tens.
+
+Two inductor options apply to every compiled step (``OPTIONS``; ``scripts/bench_learn.py`` measures
+them, docs/results.md has the figures; both are no-ops on CUDA):
+
+- ``cpp.enable_tiling_heuristics=False``: the step reads its small trailing axes (a state's 4
+  components, 2 sliding variables) with a stride, and the heuristic then declines to vectorize the
+  loop; turned off, inductor emits gathered SIMD loads.
+- ``cpp_wrapper=True``: the code that calls the kernels and allocates their buffers is C++, not
+  Python. The learning step loops inside one call (``Trainer``), and with a Python wrapper each
+  pass of that loop costs more Python than the kernel's own time at a few learners.
 """
 
 from __future__ import annotations
@@ -19,8 +29,21 @@ import torch
 _copies = itertools.count()
 
 
+OPTIONS = {"cpp.enable_tiling_heuristics": False, "cpp_wrapper": True}
+
+# Inductor's and AOTAutograd's on-disk caches refuse a graph that holds a higher-order operator not
+# marked cacheable, and torch 2.13 does not mark ``while_loop`` (the learning step's loop), so every
+# run would compile from cold. Its body and condition are submodules of the graph, which the caches'
+# key hashes with the rest of the graph (as for ``invoke_subgraph``, which is marked), so marking it
+# is safe; tests/test_compiling.py checks that a second trainer is served from the cache and that a
+# changed step is not.
+_while_loop = getattr(torch.ops.higher_order, "while_loop", None)
+if _while_loop is not None and hasattr(_while_loop, "_cacheable"):
+    _while_loop._cacheable = True
+
+
 def compile_step(fn: Callable) -> Callable:
-    """``torch.compile(fn, fullgraph=True, dynamic=False)`` on a private copy of ``fn``."""
+    """``torch.compile(fn, fullgraph=True, dynamic=False, options=OPTIONS)`` on a private copy of ``fn``."""
     code = fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}")
     copy = types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
-    return torch.compile(copy, fullgraph=True, dynamic=False)
+    return torch.compile(copy, fullgraph=True, dynamic=False, options=dict(OPTIONS))

@@ -32,6 +32,7 @@ from slvsc_torch.errors import first_line
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.io.plots import save_states_png, states_figure
 from slvsc_torch.io.tensorboard import TensorBoardLogger
+from slvsc_torch.learning.trainer import CHUNK
 from slvsc_torch.plants.base import out_of_bounds
 
 # Fields that may differ between a checkpoint and the run that continues or evaluates it.
@@ -182,20 +183,26 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     learner.warm_up(cfg.learning)  # compile before the clock starts (compile_s is reported apart)
     t0 = time.perf_counter()
     with _stop_on_signals(flag), _progress(cfg, n_steps, learner.step_count) as bar:
-        while learner.step_count < n_steps:
+        step = learner.step_count
+        while step < n_steps:
             if "signum" in flag:
                 checkpoint(wall_before + time.perf_counter() - t0)
                 if logger:
                     logger.close()
                 raise Interrupted(flag["signum"])
-            record = logger is not None and learner.step_count % cfg.log.every_steps == 0
-            stats = learner.learn_step(record=record, learn=cfg.learning)
-            trajectory[learner.step_count] = learner.x[0]
-            if stats is not None:
-                logger.log_step(learner.step_count, stats, learner.failures, plant.state_names)
-            if learner.step_count % ckpt_every == 0 and learner.step_count < n_steps:
+            # one call runs to the next checkpoint, the end, or a logged step (steps 0, every, 2 every,
+            # ...: the call's last), whichever comes first
+            k = min(CHUNK, n_steps - step, ckpt_every - step % ckpt_every)
+            if logger is not None:
+                k = min(k, 1 + (-step) % cfg.log.every_steps)
+            rows, stats = learner.learn_steps(k, learn=cfg.learning)
+            trajectory[step + 1 : step + 1 + k] = rows
+            step += k
+            if logger is not None and (step - 1) % cfg.log.every_steps == 0:
+                logger.log_step(step, stats, learner.failures, plant.state_names)
+            if step % ckpt_every == 0 and step < n_steps:
                 checkpoint(wall_before + time.perf_counter() - t0)
-            bar.update(1)
+            bar.update(k)
     learn_wall = wall_before + time.perf_counter() - t0
     checkpoint(learn_wall)
     learner.write_back()  # the learned weights into ``controller``

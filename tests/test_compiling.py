@@ -1,6 +1,7 @@
 """Compiling the step: each compiled step has its own dynamo cache, and the compiled graph depends on
 the model structure and shapes only, not on the seed or the float settings (one compile per shape)."""
 
+import pytest
 import torch
 
 from slvsc_torch.compiling import compile_step
@@ -33,6 +34,23 @@ def test_another_seed_and_other_float_settings_reuse_the_compiled_graph():
     other.learn_step()
     first.learn_step()
     assert not torch.equal(first.x, other.x)  # and each still runs with its own seed and settings
+
+
+@pytest.mark.slow  # compiles a graph of its own (about 80 s on 2 cores)
+def test_a_step_that_differs_only_inside_the_loop_is_not_served_another_steps_graph():
+    # the learning step is the body of a while_loop, which compiling.py marks cacheable: the caches'
+    # key must then cover the body. Holding the action model on a failing step changes the body alone.
+    first = make_trainer("linear-surface", compile=True)
+    first.warm_up()
+    hits, misses = _inductor("fxgraph_cache_hit"), _inductor("fxgraph_cache_miss")
+    other = make_trainer("linear-surface", compile=True, actor_on_failure=False)
+    other.warm_up()
+    assert _inductor("fxgraph_cache_hit") == hits and _inductor("fxgraph_cache_miss") > misses
+    eager = make_trainer("linear-surface", actor_on_failure=False)
+    for _ in range(40):
+        other.learn_step(), eager.learn_step()
+    assert eager.failures.sum() > 0
+    torch.testing.assert_close(other.state["params"]["actor"]["W"], eager.state["params"]["actor"]["W"])
 
 
 def test_a_plant_on_the_generic_euler_lagrange_solve_compiles_into_a_cacheable_graph():

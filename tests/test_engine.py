@@ -106,6 +106,32 @@ def test_the_compiled_step_computes_what_the_eager_step_computes(case):
             torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-11)
 
 
+def test_one_compiled_call_of_k_steps_computes_k_eager_steps():
+    """``learn_steps(k)`` loops inside the compiled graph: any split of a run into calls gives the
+    eager step's states, learner 0's trajectory and each call's last record (the graph of the test
+    above: no compile of its own)."""
+    eager, compiled = make_trainer("linear-surface"), make_trainer("linear-surface", compile=True)
+    done = 0
+    for k in (7, 1, 13, 0, 39):
+        rows, rec = compiled.learn_steps(k)
+        assert rows.shape == (k, 4) and (rec is None) == (k == 0)
+        for i in range(k):
+            want = eager.learn_step(record=True)
+            torch.testing.assert_close(rows[i], eager.x[0], rtol=1e-9, atol=1e-11)
+        if k:
+            for key in ("x", "J", "e_c", "e_a", "u"):
+                torch.testing.assert_close(rec[key], want[key], rtol=1e-9, atol=1e-11, msg=key)
+            assert torch.equal(rec["failed"], want["failed"])
+        done += k
+    assert compiled.step_count == eager.step_count == done and eager.failures.sum() > 0
+    assert torch.equal(compiled.failures, eager.failures)
+    for kind, params in eager.state["params"].items():
+        for name, w in params.items():
+            torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-11)
+    with pytest.raises(ValueError, match="k=51 is not allowed"):
+        compiled.learn_steps(51)
+
+
 @pytest.mark.slow  # compiles its own graph (about a minute on 2 cores)
 def test_the_compiled_step_runs_si_and_wangs_cycles_as_the_eager_step_ends_them():
     """The eager step ends a sampling step's cycles once every learner is below its threshold; the

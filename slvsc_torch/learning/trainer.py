@@ -1,8 +1,7 @@
 """Many independent learners, each with its own plant, learning online (Section 4.2 and 5.2).
 
-The trainer owns the learning state and advances it with ``ADHDP.step``, eagerly or compiled whole
-with ``torch.compile(fullgraph=True)``. It knows nothing about Hydra, TensorBoard or files; the
-scripts wire those to it.
+The trainer owns the learning state and advances it with ``ADHDP.step``, eagerly or compiled. It
+knows nothing about Hydra, TensorBoard or files; the scripts wire those to it.
 """
 
 from __future__ import annotations
@@ -10,21 +9,28 @@ from __future__ import annotations
 import time
 
 import torch
+from torch._higher_order_ops import while_loop
+from torch.utils._pytree import tree_flatten, tree_unflatten
 
 from slvsc_torch.compiling import compile_step
 from slvsc_torch.learning.adhdp import ADHDP
+
+CHUNK = 50  # the most sampling steps one call of the compiled step advances
 
 
 class Trainer:
     """``N`` learners stepping their own plants and learning at every sampling step.
 
-    ``compile=True`` runs the step through ``torch.compile(fullgraph=True, dynamic=False)``: one
-    graph per (learn or not) and shape, compiled on the first call (its time is ``compile_s``);
-    inductor's on-disk cache makes later runs of the same shape compile in seconds. Each step gives
-    the eager step's numbers to round-off (tests/test_engine.py); over many float32 steps a rounding
+    ``learn_steps(k)`` advances every learner ``k <= CHUNK`` steps in one call. ``compile=True``
+    compiles that call whole (``torch.compile(fullgraph=True, dynamic=False)``): the step is the body
+    of a ``while_loop`` that inductor runs as a loop in C++, so one graph serves every ``k`` and the
+    Python and guard overhead is paid once per call instead of once per step. One graph per (learn
+    or not) and shape, compiled on the first call (its time is ``compile_s``); inductor's on-disk
+    cache makes later runs of the same shape compile in seconds. The compiled step gives the eager
+    step's numbers to round-off (tests/test_engine.py); over many float32 steps a rounding
     difference can flip a bang-bang decision, so a compiled run and an eager run of the same seed
     agree in their statistics, not bit for bit (each is bit-for-bit reproducible, and so is a run
-    resumed with the same ``compile``).
+    resumed with the same ``compile``, whatever the calls' ``k``).
     """
 
     def __init__(self, rule: ADHDP, compile: bool = False) -> None:
@@ -57,25 +63,81 @@ class Trainer:
     def _fn(self, learn: bool):
         fn = self._fns.get(learn)
         if fn is None:
-            step = self.rule.step
+            fn = self._compiled(learn) if self.compiled else self._eager(learn)
             if self.compiled:
-                fn = compile_step(lambda s: step(s, learn))
                 t0 = time.perf_counter()
-                fn(self.state)  # compile now, result discarded: the step is pure
+                fn(self.state, 0)  # compile now, result discarded: the step is pure
                 self.compile_s += time.perf_counter() - t0
-            else:
-                fn = lambda s: step(s, learn)  # noqa: E731
             self._fns[learn] = fn
         return fn
+
+    def _eager(self, learn: bool):
+        step = self.rule.step
+
+        def run(state, k):
+            rows, rec = [], None
+            for _ in range(k):
+                state, rec = step(state, learn)
+                rows.append(state["x"][0])
+            return state, torch.stack(rows) if rows else state["x"][:0, 0], rec
+
+        return run
+
+    def _compiled(self, learn: bool):
+        """``(state, k) -> (state, trajectory, record)`` compiled, the step inside a ``while_loop``."""
+        step = self.rule.step
+        leaves, spec = tree_flatten(self.state)
+        _, probe = step(self.state, learn)  # the record's structure (one eager step, result discarded)
+        rec_leaves, rec_spec = tree_flatten(probe)
+        rec_like = [(r.shape, r.dtype) for r in rec_leaves]
+        n_state = len(leaves)
+
+        def chunk(k, *leaves):
+            state = tree_unflatten(list(leaves), spec)
+            x = state["x"]
+            traj = torch.zeros(CHUNK, x.shape[-1], dtype=x.dtype, device=x.device)
+            rec = [torch.zeros(shape, dtype=dtype, device=x.device) for shape, dtype in rec_like]
+            rows = torch.arange(CHUNK, device=x.device)
+
+            def body(i, traj, *carry):
+                new, out = step(tree_unflatten(list(carry[:n_state]), spec), learn)
+                last = i == k - 1  # the record is the call's last step's
+                out = tree_flatten(out)[0]
+                out = [torch.where(last, r, old) for r, old in zip(out, carry[n_state:], strict=True)]
+                traj = torch.where((rows == i).unsqueeze(-1), new["x"][0], traj)
+                given = {id(t) for t in carry}  # a loop's output may not alias its input
+                new = [t.clone() if id(t) in given else t for t in tree_flatten(new)[0]]
+                return (i + 1, traj, *new, *out)
+
+            start = torch.zeros((), dtype=torch.long, device=x.device)
+            out = while_loop(lambda i, *_: i < k, body, (start, traj, *leaves, *rec))
+            return out[1], out[2 : 2 + n_state], out[2 + n_state :]
+
+        fn = compile_step(chunk)
+        device = self.rule.device
+
+        def run(state, k):
+            traj, new, rec = fn(torch.tensor(k, device=device), *tree_flatten(state)[0])
+            return tree_unflatten(list(new), spec), traj[:k], tree_unflatten(list(rec), rec_spec)
+
+        return run
 
     def warm_up(self, learn: bool = True) -> None:
         """Compile the step now (a no-op when eager), so that timing starts after it."""
         self._fn(learn)
 
+    def learn_steps(self, k: int, learn: bool = True) -> tuple[torch.Tensor, dict[str, torch.Tensor] | None]:
+        """``k`` sampling steps for every learner (``0 <= k <= CHUNK``): learner 0's state after each
+        step, shape ``(k, 2n)``, and the last step's record (``ADHDP.step``'s; None when ``k = 0``)."""
+        if not 0 <= k <= CHUNK:
+            raise ValueError(f"k={k!r} is not allowed; one call advances 0 to {CHUNK} steps")
+        self.state, traj, rec = self._fn(learn)(self.state, k)
+        return traj, (rec if k > 0 else None)
+
     def learn_step(self, record: bool = False, learn: bool = True) -> dict[str, torch.Tensor] | None:
         """One sampling step for every learner; returns the step's record when ``record``."""
-        self.state, out = self._fn(learn)(self.state)
-        return out if record else None
+        rec = self.learn_steps(1, learn)[1]
+        return rec if record else None
 
     def write_back(self):
         """Copy the learned weights into ``controller`` (for freezing, evaluation and checkpoints)."""
