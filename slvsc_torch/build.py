@@ -3,11 +3,14 @@ checkpoint's description of its controller to a frozen controller, without the r
 
 from __future__ import annotations
 
+import os
+import time
 from pathlib import Path
 
 import torch
 
-from slvsc_torch.config import Config, build_target, noise_of
+from slvsc_torch.compiling import compiled_marker
+from slvsc_torch.config import Config, build_target, noise_of, to_dict
 from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.controller import FrozenController
@@ -19,17 +22,64 @@ from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_CRITIC_INIT
 
-# ``compile="auto"`` compiles a step when learners x steps reach this (the default run's learning: 1.5 M,
-# its evaluation: 30 M): the compiled step saves 3.5-4.5 ms per step, which repays a warm-cache compile
-# (about 1 s) after some 250 steps and a cold one (43 s) after some 10,000 (docs/results.md).
-COMPILE_MIN_LEARNER_STEPS = 1_000_000
+# ``compile="auto"``: a run compiles its steps when inductor's cache already holds them (a marker that a
+# compile of this config's graphs completed, ``compiling.compiled_marker``) and the run has at least
+# WARM_MIN_LEARNER_STEPS (a warm compile takes seconds: dynamo traces the step again), or when it is so
+# long that even a compile from cold (a minute or more on a CPU) pays: COLD_MIN_LEARNER_STEPS. Otherwise
+# it runs eagerly, and a run that would have compiled from a warm cache starts a background process
+# that compiles its graphs for the next run (``python -m slvsc_torch.warm``). docs/results.md measures
+# the choice; an eager and a compiled run agree in their statistics, not bit for bit, and metrics.json
+# says which ran (``compiled``).
+WARM_MIN_LEARNER_STEPS = 1_000_000
+COLD_MIN_LEARNER_STEPS = 50_000_000
 
 
 def use_compile(cfg: Config, learner_steps: int) -> bool:
     """Whether ``cfg.compile`` asks for the compiled step for a run of ``learner_steps``."""
     if cfg.compile == "auto":
-        return learner_steps >= COMPILE_MIN_LEARNER_STEPS
+        if learner_steps >= COLD_MIN_LEARNER_STEPS:
+            return True
+        return learner_steps >= WARM_MIN_LEARNER_STEPS and compiled_marker(graph_key(cfg)).exists()
     return cfg.compile == "always"
+
+
+# fields that enter the compiled graphs as tensors or not at all: runs that differ only in them share
+# their graphs (a value's None-ness can change a graph, and stays in the key)
+_VALUES = ("seed", "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "learn_s",
+           "learning", "resume", "init_from", "compile", "log", "checkpoint")  # fmt: skip
+_NONE_OR_VALUE = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"), ("actor", "explore"))
+
+
+def graph_key(cfg: Config) -> dict:
+    """What the learning and evaluation graphs of ``cfg`` depend on (the compiled-marker's key)."""
+    d = to_dict(cfg)
+    for k in _VALUES:
+        d.pop(k, None)
+    for group, k in _NONE_OR_VALUE:
+        d[group][k] = d[group][k] is None or d[group][k] == 0
+    d["noise"] = sorted(k for k, v in d["noise"].items() if v)
+    d["eval"] = {"episodes": d["eval"]["episodes"], "half_width": d["eval"]["half_width"]}
+    return d
+
+
+def warm_in_background(cfg: Config) -> None:
+    """Compile ``cfg``'s graphs into inductor's cache in a detached, low-priority process."""
+    import json
+    import subprocess
+    import sys
+
+    marker = compiled_marker(graph_key(cfg))
+    try:  # one warmer per graph at a time
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        lock = marker.with_suffix(".lock")
+        if lock.exists() and time.time() - lock.stat().st_mtime < 3600:
+            return
+        lock.write_text(str(os.getpid()))
+    except OSError:
+        return
+    cmd = [sys.executable, "-m", "slvsc_torch.warm", json.dumps(to_dict(cfg))]
+    subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                     start_new_session=True, preexec_fn=lambda: os.nice(19))  # fmt: skip
 
 
 def dtype_of(cfg: Config) -> torch.dtype:

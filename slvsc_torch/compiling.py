@@ -20,9 +20,12 @@ them, docs/results.md has the figures; both are no-ops on CUDA):
 
 from __future__ import annotations
 
+import hashlib
 import itertools
+import json
 import types
 from collections.abc import Callable
+from pathlib import Path
 
 import torch
 
@@ -47,3 +50,14 @@ def compile_step(fn: Callable) -> Callable:
     code = fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}")
     copy = types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
     return torch.compile(copy, fullgraph=True, dynamic=False, options=dict(OPTIONS))
+
+
+def compiled_marker(key: dict) -> Path:
+    """The file that says a compile of the graphs described by ``key`` completed, in inductor's cache
+    folder (so that clearing the cache clears it too); keyed also by torch's version, the options
+    and the thread count, which change the generated code."""
+    from torch._inductor.runtime.cache_dir_utils import cache_dir
+
+    full = {"key": key, "torch": torch.__version__, "options": OPTIONS, "threads": torch.get_num_threads()}
+    digest = hashlib.sha256(json.dumps(full, sort_keys=True, default=str).encode()).hexdigest()[:32]
+    return Path(cache_dir()) / "slvsc_torch" / f"{digest}.compiled"

@@ -17,6 +17,7 @@ import torch
 from tqdm import tqdm
 
 from slvsc_torch.build import (
+    WARM_MIN_LEARNER_STEPS,
     build_controller,
     build_plant,
     build_trainer,
@@ -25,13 +26,12 @@ from slvsc_torch.build import (
     dtype_of,
     run_evaluation,
     use_compile,
+    warm_in_background,
 )
 from slvsc_torch.config import Config, ConfigError, to_dict
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.errors import first_line
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from slvsc_torch.io.plots import save_states_png, states_figure
-from slvsc_torch.io.tensorboard import TensorBoardLogger
 from slvsc_torch.learning.trainer import CHUNK
 from slvsc_torch.plants.base import out_of_bounds
 
@@ -142,7 +142,10 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if cfg.init_from and not cfg.resume:
         warm_start(controller, cfg.init_from)
     n_steps = int(round(cfg.learn_s / plant.tau))
-    learner = build_trainer(cfg, plant, controller, compile=use_compile(cfg, cfg.learners * n_steps))
+    compiled = use_compile(cfg, cfg.learners * n_steps)
+    if cfg.compile == "auto" and not compiled and cfg.learners * n_steps >= WARM_MIN_LEARNER_STEPS:
+        warm_in_background(cfg)  # eager now, for want of a warm cache: compile it for the next run
+    learner = build_trainer(cfg, plant, controller, compile=compiled)
     ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
     dtype = dtype_of(cfg)
     trajectory = torch.zeros(n_steps + 1, learner.x.shape[-1], dtype=dtype, device=cfg.device)
@@ -162,7 +165,11 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             torch.set_rng_state(data["torch_rng"])
     else:
         trajectory[0] = learner.x[0]
-    logger = TensorBoardLogger(out_dir / "tensorboard") if cfg.log.tensorboard else None
+    logger = None
+    if cfg.log.tensorboard:  # imported here: evaluate.py and runs without logs need neither
+        from slvsc_torch.io.tensorboard import TensorBoardLogger
+
+        logger = TensorBoardLogger(out_dir / "tensorboard")
 
     def checkpoint(learn_wall_s: float) -> None:
         save_checkpoint(
@@ -229,6 +236,8 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         "seed": cfg.seed,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    from slvsc_torch.io.plots import save_states_png, states_figure  # matplotlib: only where drawn
+
     save_states_png(out_dir / "states.png", figure_traj.cpu(), plant, cfg.learn_s)
     if logger:
         fig = states_figure(figure_traj.cpu(), plant, cfg.learn_s)

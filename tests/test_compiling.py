@@ -64,3 +64,56 @@ def test_a_plant_on_the_generic_euler_lagrange_solve_compiles_into_a_cacheable_g
     x = step(torch.full((5, 2), 0.1), torch.ones(5, 1))
     assert _inductor("fxgraph_cache_bypass") == bypassed
     torch.testing.assert_close(x, plant.step(torch.full((5, 2), 0.1), torch.ones(5, 1)))
+
+
+def test_auto_compiles_a_run_from_a_warm_cache_or_one_long_enough_to_repay_a_cold_compile(
+    tmp_path, monkeypatch
+):
+    from slvsc_torch.build import COLD_MIN_LEARNER_STEPS, WARM_MIN_LEARNER_STEPS, graph_key, use_compile
+    from slvsc_torch.compiling import compiled_marker
+    from tests.conftest import small_config
+
+    monkeypatch.setenv("TORCHINDUCTOR_CACHE_DIR", str(tmp_path))  # an empty cache
+    cfg = small_config()
+    marker = compiled_marker(graph_key(cfg))
+    assert tmp_path in marker.parents
+    assert not use_compile(cfg, WARM_MIN_LEARNER_STEPS - 1) and not use_compile(cfg, WARM_MIN_LEARNER_STEPS)
+    assert use_compile(cfg, COLD_MIN_LEARNER_STEPS)
+    marker.parent.mkdir(parents=True)
+    marker.write_text("{}")  # a compile of these graphs completed
+    assert use_compile(cfg, WARM_MIN_LEARNER_STEPS) and not use_compile(cfg, WARM_MIN_LEARNER_STEPS - 1)
+    assert not use_compile(small_config(compile="never"), COLD_MIN_LEARNER_STEPS)
+    assert use_compile(small_config(compile="always"), 1)
+
+
+def test_the_compiled_marker_is_shared_by_runs_whose_graphs_are_the_same_and_only_by_them():
+    from slvsc_torch.build import graph_key
+    from slvsc_torch.compiling import compiled_marker
+    from tests.conftest import small_config
+
+    def marker(**kw):
+        return compiled_marker(graph_key(small_config(**kw)))
+
+    same = [marker(seed=5, gamma=0.9, lr_critic=0.1, learn_s=3.0), marker(**{"eval.episode_s": 2.0})]
+    assert all(m == marker() for m in same)
+    other = [marker(learners=5), marker(dtype="float64"), marker(**{"critic.model.centers": 5}),
+             marker(**{"noise.sensor_uniform": 0.05}), marker(**{"actor.explore": 0.0}),
+             marker(**{"eval.episodes": 3}), marker(**{"plant.m_c": 2.0})]  # fmt: skip
+    assert len({*other, marker()}) == len(other) + 1
+
+
+def test_the_compiled_evaluation_runs_its_episodes_in_calls_of_many_steps_to_the_eager_numbers():
+    from slvsc_torch.build import build_controller, build_plant, run_evaluation
+    from slvsc_torch.evaluation import protocol
+    from tests.conftest import small_config
+
+    cfg = small_config(dtype="float64", learners=8, **{"eval.episode_s": 3.0, "eval.settle_s": 1.0})
+    plant = build_plant(cfg)
+    controller = build_controller(cfg, plant)
+    eager = run_evaluation(cfg, plant, controller, compile=False)
+    assert protocol.EVAL_CHUNK < 150  # 150 steps: more than one call
+    compiled = run_evaluation(cfg, plant, controller, compile=True)
+    assert compiled.compile_s > 0
+    assert torch.equal(compiled.success, eager.success) and torch.equal(compiled.failed, eager.failed)
+    assert eager.failed.any() and not eager.failed.all()  # episodes that end early and others
+    torch.testing.assert_close(compiled.max_abs, eager.max_abs, rtol=1e-9, atol=1e-12)

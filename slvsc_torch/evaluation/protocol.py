@@ -12,6 +12,7 @@ import time
 from dataclasses import dataclass
 
 import torch
+from torch._higher_order_ops import while_loop
 
 from slvsc_torch.compiling import compile_step
 from slvsc_torch.control.controller import SelfLearningController
@@ -19,6 +20,8 @@ from slvsc_torch.evaluation.metrics import wilson_interval
 from slvsc_torch.noise import Noise, actuate, measure
 from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
 from slvsc_torch.rng import STREAM_EVAL, random_states
+
+EVAL_CHUNK = 100  # sampling steps per call of the compiled evaluation step
 
 
 @dataclass
@@ -85,9 +88,11 @@ def evaluate(
     level = {k: torch.tensor(v, dtype=torch.float64, device=device) for k, v in level.items()}
     episode = counter.expand(n, episodes)
     learner = ids.expand(n, episodes)
-    seed_t = torch.tensor(seed, dtype=torch.long, device=device)  # a graph input, not a constant
+    # graph inputs, not constants: one graph serves every seed and episode length
+    seed_t = torch.tensor(seed, dtype=torch.long, device=device)
+    settle_t = torch.tensor(settle, device=device)
 
-    def step(x, failed, max_abs, k, level, after_settle: bool):
+    def step(x, failed, max_abs, k, settle, level):
         if level:  # one draw per (learner, episode, step, component)
             count = k * episodes + episode
             force = actuate(controller.act(measure(x, level, seed_t, learner, count, "eval")),
@@ -99,24 +104,37 @@ def evaluate(
         failed = failed | newly
         # a failed episode stops where it failed; its |q| stays in the record
         x = torch.where((failed & ~newly).unsqueeze(-1), x, x_next)
-        if after_settle:
-            q = x[..., checked].abs().nan_to_num(nan=float("inf"))
-            max_abs = torch.maximum(max_abs, q)
+        q = x[..., checked].abs().nan_to_num(nan=float("inf"))  # counted from settle_s on
+        max_abs = torch.where(k >= settle, torch.maximum(max_abs, q), max_abs)
         return x, failed, max_abs
 
-    if compile:
-        step = compile_step(step)
+    def steps_from(x, failed, max_abs, k, end, settle, level):
+        """Steps ``k + 1 .. end``, in a ``while_loop`` when compiled: one call, not one per step."""
+        if not compile:
+            for i in range(int(k) + 1, int(end) + 1):
+                x, failed, max_abs = step(x, failed, max_abs, torch.tensor(i, device=device), settle, level)
+            return x, failed, max_abs
+
+        def body(i, x, failed, max_abs):
+            return (i + 1, *step(x, failed, max_abs, i + 1, settle, level))
+
+        return while_loop(lambda i, *_: i < end, body, (k.clone(), x, failed, max_abs))[1:]
+
+    run = compile_step(steps_from) if compile else steps_from
     failed = out_of_bounds(x, limits)
     max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
     traj = [x[0, 0].clone()] if record else None
     compile_s = 0.0
-    for k in range(1, steps + 1):
-        first = compile and k in (1, settle if settle > 1 else 1)  # the two graphs' first calls
-        t0 = time.perf_counter() if first else 0.0
-        kt = torch.tensor(k, device=device)
-        x, failed, max_abs = step(x, failed, max_abs, kt, level, k >= settle)
-        if first:
-            compile_s += time.perf_counter() - t0
+    if compile:  # the first call compiles; with no steps to run, it is all compile
+        t0 = time.perf_counter()
+        zero = torch.tensor(0, device=device)
+        x, failed, max_abs = run(x, failed, max_abs, zero, zero, settle_t, level)
+        compile_s = time.perf_counter() - t0
+    per_call = 1 if record else EVAL_CHUNK
+    for k in range(0, steps, per_call):
+        end = min(k + per_call, steps)
+        kt, et = torch.tensor(k, device=device), torch.tensor(end, device=device)
+        x, failed, max_abs = run(x, failed, max_abs, kt, et, settle_t, level)
         if record:
             traj.append(x[0, 0].clone())
     success = ~failed.any(-1) & (max_abs <= band).all(-1).all(-1)
