@@ -509,6 +509,15 @@ def loop_rate(tree: Path, extra: list[str], learners: int, lengths: list[float],
     return learners * steps / (runs[1]["learn_wall_s"] - runs[0]["learn_wall_s"])
 
 
+def wait_for_warmers(limit_s: float = 900.0) -> None:
+    """Until no ``python -m slvsc_torch.warm`` (started by a ``compile=auto`` run) is running."""
+    t = time.perf_counter()
+    while time.perf_counter() - t < limit_s:
+        if subprocess.run(["pgrep", "-f", "slvsc_torch.warm"], capture_output=True).returncode != 0:
+            return
+        time.sleep(2.0)
+
+
 def against(args) -> None:
     load_start = os.getloadavg()
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
@@ -549,7 +558,9 @@ def against(args) -> None:
 
             def cold(k):
                 with tempfile.TemporaryDirectory(prefix="bench_cold_inductor_") as cache:
-                    return train_run(trees[k], plain[k], cache=cache)[0]
+                    wall = train_run(trees[k], plain[k], cache=cache)[0]
+                    wait_for_warmers()  # a background compile a run started must not share the next run's time
+                    return wall
 
             rev, new = alternate(cold, "train.py cold")
             rows.append(("`python scripts/train.py` wall s, empty inductor cache", rev, new, rev / new, None))
