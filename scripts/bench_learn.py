@@ -559,7 +559,7 @@ def against(args) -> None:
             def cold(k):
                 with tempfile.TemporaryDirectory(prefix="bench_cold_inductor_") as cache:
                     wall = train_run(trees[k], plain[k], cache=cache)[0]
-                    wait_for_warmers()  # a background compile a run started must not share the next run's time
+                    wait_for_warmers()  # a run's background compile must not overlap the next run
                     return wall
 
             rev, new = alternate(cold, "train.py cold")
