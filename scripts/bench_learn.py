@@ -473,8 +473,10 @@ def tree_env(tree: Path, cache: str | None) -> dict:
 
 def check_imports_from(tree: Path) -> None:
     """The child processes must import ``slvsc_torch`` from ``tree``, not from an installed copy."""
-    out = subprocess.run([sys.executable, "-c", "import slvsc_torch; print(slvsc_torch.__file__)"],
-                         env=tree_env(tree, None), capture_output=True, text=True, check=True)  # fmt: skip
+    probe = [sys.executable, "-c", "import slvsc_torch; print(slvsc_torch.__file__)"]
+    out = subprocess.run(
+        probe, cwd=tree, env=tree_env(tree, None), capture_output=True, text=True, check=True
+    )
     where = Path(out.stdout.strip()).resolve()
     if tree.resolve() not in where.parents:
         raise SystemExit(f"bench_learn: in {tree} slvsc_torch imports from {where}; uninstall that copy")
