@@ -550,7 +550,7 @@ def against(args) -> None:
                                  f"N={n}")  # fmt: skip
             rows.append((f"learner steps/s, N={n} (learning loop)", rev, new, new / rev, fmt_rate))
             ms = lambda r, n=n: f"{1e3 * n / r:.4f}"  # noqa: E731
-            rows.append((f"ms per step, N={n}", rev, new, rev / new, None, ms))
+            rows.append((f"ms per step, N={n}", rev, new, new / rev, None, ms))
         # the whole default run: each tree's own compile default, only the user's overrides
         plain = {k: [x for x in v if x != "compile=always"] for k, v in extra.items()}
         if args.train:
