@@ -142,16 +142,18 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if cfg.init_from and not cfg.resume:
         warm_start(controller, cfg.init_from)
     n_steps = int(round(cfg.learn_s / plant.tau))
+    data = load_checkpoint(cfg.resume, map_location=cfg.device) if cfg.resume else None
     compiled = use_compile(cfg, cfg.learners * n_steps)
-    if cfg.compile == "auto" and not compiled and cfg.learners * n_steps >= WARM_MIN_LEARNER_STEPS:
+    if data is not None and cfg.compile == "auto" and "compiled" in data:
+        compiled = bool(data["compiled"])  # a resumed run steps as the run it continues did: its bits
+    elif cfg.compile == "auto" and not compiled and cfg.learners * n_steps >= WARM_MIN_LEARNER_STEPS:
         warm_in_background(cfg)  # eager now, for want of a warm cache: compile it for the next run
     learner = build_trainer(cfg, plant, controller, compile=compiled)
     ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
     dtype = dtype_of(cfg)
     trajectory = torch.zeros(n_steps + 1, learner.x.shape[-1], dtype=dtype, device=cfg.device)
     wall_before = 0.0
-    if cfg.resume:
-        data = load_checkpoint(cfg.resume, map_location=cfg.device)
+    if data is not None:
         check_compatible(data["config"], to_dict(cfg), cfg.resume)
         try:
             learner.load_state_dict(data["trainer"])
@@ -183,6 +185,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
                 "trajectory": trajectory[: learner.step_count + 1].cpu(),
                 "learn_wall_s": learn_wall_s,
                 "torch_rng": torch.get_rng_state(),
+                "compiled": learner.compiled,
             },
         )
 

@@ -168,6 +168,7 @@ def test_a_run_resumed_from_a_checkpoint_ends_bit_for_bit_where_the_uninterrupte
     m_resumed = train(resumed, tmp_path / "resumed")
     a = load_checkpoint(tmp_path / "full" / "checkpoints" / "last.pt")
     b = load_checkpoint(tmp_path / "resumed" / "checkpoints" / "last.pt")
+    assert a["compiled"] is b["compiled"] is False  # the checkpoint's choice, which a resumed auto run keeps
     for key, value in a["controller"].items():
         assert torch.equal(value, b["controller"][key]), key
     flat_a, flat_b = _flatten(a["trainer"]), _flatten(b["trainer"])  # weights, states, counters, memory
