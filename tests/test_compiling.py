@@ -4,6 +4,7 @@ the model structure and shapes only, not on the seed or the float settings (one 
 import pytest
 import torch
 
+from slvsc_torch import compiling
 from slvsc_torch.compiling import compile_step
 from tests.test_engine import make_trainer
 
@@ -13,9 +14,12 @@ def _inductor(name: str) -> int:
     return torch._dynamo.utils.counters["inductor"][name]
 
 
-def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit():
+def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit(monkeypatch):
     # dynamo keeps one cache per code object and fullgraph=True makes a recompile past the limit an
-    # error; every Trainer and evaluation builds its step from the same code, with other constants
+    # error; every Trainer and evaluation builds its step from the same code, with other constants.
+    # (Inductor's options do not enter this; without the C++ wrapper the three compiles take 1 s, not 12.)
+    monkeypatch.setattr(compiling, "OPTIONS", {})
+
     def scale(c):
         return lambda x: x * c
 
