@@ -23,30 +23,43 @@ STREAM_CRITIC_INIT = 100  # initial critic weights
 STREAM_ACTOR_INIT = 200  # initial action-model weights
 
 
-def _mul32(h: torch.Tensor, c: int) -> torch.Tensor:
-    lo, hi = c & 0xFFFF, c >> 16
-    return (h * lo + (((h * hi) & 0xFFFF) << 16)) & _MASK
+def _i32(c: int) -> int:
+    """A 32-bit constant as the int32 with the same bits."""
+    return c - (1 << 32) if c >= 1 << 31 else c
 
 
 def _fmix32(h: torch.Tensor) -> torch.Tensor:
-    h = h ^ (h >> 16)
-    h = _mul32(h, 0x85EBCA6B)
-    h = h ^ (h >> 13)
-    h = _mul32(h, 0xC2B2AE35)
-    return h ^ (h >> 16)
+    """MurmurHash3's finalizer on int32 tensors holding 32-bit patterns: multiplication wraps modulo
+    2^32 as unsigned multiplication does, and each right shift is made logical by a mask. 32-bit lanes
+    vectorize on AVX2, which has no 64-bit multiply."""
+    h = h ^ ((h >> 16) & 0xFFFF)
+    h = h * _i32(0x85EBCA6B)
+    h = h ^ ((h >> 13) & 0x7FFFF)
+    h = h * _i32(0xC2B2AE35)
+    return h ^ ((h >> 16) & 0xFFFF)
+
+
+def _bits(v) -> torch.Tensor:
+    """The low 32 bits of an integer tensor (or int), as int32."""
+    return (torch.as_tensor(v).to(torch.int64) & _MASK).to(torch.int32)
+
+
+def _hash32(seed, learner: torch.Tensor, counter: torch.Tensor, stream) -> torch.Tensor:
+    h = _fmix32(_bits(seed).to(learner.device) ^ _i32(0x9E3779B9))
+    h = _fmix32(h ^ _bits(learner))
+    h = _fmix32(h ^ _bits(counter))
+    stream = _bits(stream).to(learner.device) if isinstance(stream, torch.Tensor) else _i32(stream & _MASK)
+    return _fmix32(h ^ stream)
 
 
 def hash_uint32(seed: int, learner: torch.Tensor, counter: torch.Tensor, stream: int) -> torch.Tensor:
     """A 32-bit hash (as int64) of its four arguments, elementwise over broadcast shapes."""
-    h = _fmix32(torch.as_tensor(seed & _MASK, dtype=torch.int64, device=learner.device) ^ 0x9E3779B9)
-    h = _fmix32(h ^ (learner.to(torch.int64) & _MASK))
-    h = _fmix32(h ^ (counter.to(torch.int64) & _MASK))
-    return _fmix32(h ^ (stream & _MASK))
+    return _hash32(seed, learner, counter, stream).to(torch.int64) & _MASK
 
 
 def uniform(seed, learner, counter, stream, dtype=torch.float32) -> torch.Tensor:
     """Uniform numbers in [0, 1) with 24 random bits, one per broadcast element."""
-    return (hash_uint32(seed, learner, counter, stream) >> 8).to(dtype) * (1.0 / (1 << 24))
+    return ((_hash32(seed, learner, counter, stream) >> 8) & 0xFFFFFF).to(dtype) * (1.0 / (1 << 24))
 
 
 def normal(seed, learner, counter, stream, dtype=torch.float32) -> torch.Tensor:
