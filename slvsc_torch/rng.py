@@ -3,7 +3,7 @@
 Learner ``i``'s random numbers (initial weights, initial and reset states, evaluation starts) then do
 not depend on how many learners run beside it, nor on the order of draws, and a run resumed from a
 checkpoint draws exactly what the uninterrupted run would have drawn. The hash is MurmurHash3's 32-bit
-finalizer on int64 tensors, with multiplications split so that no intermediate overflows.
+finalizer, computed in int32 lanes (``_fmix32``); ``hash_uint32`` returns it as a non-negative int64.
 """
 
 from __future__ import annotations
