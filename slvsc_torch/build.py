@@ -44,10 +44,11 @@ def use_compile(cfg: Config, learner_steps: int) -> bool:
 
 
 # fields that enter the compiled graphs as tensors or not at all: runs that differ only in them share
-# their graphs (a value's None-ness can change a graph, and stays in the key)
+# their graphs (whether a threshold or the failure cost is set, and whether exploration is on, change
+# a graph, and stay in the key)
 _VALUES = ("seed", "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "learn_s",
-           "learning", "resume", "init_from", "compile", "log", "checkpoint")  # fmt: skip
-_NONE_OR_VALUE = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"), ("actor", "explore"))
+           "resume", "init_from", "compile", "log", "checkpoint")  # fmt: skip
+_SET_OR_NOT = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"))
 
 
 def graph_key(cfg: Config) -> dict:
@@ -55,8 +56,9 @@ def graph_key(cfg: Config) -> dict:
     d = to_dict(cfg)
     for k in _VALUES:
         d.pop(k, None)
-    for group, k in _NONE_OR_VALUE:
-        d[group][k] = d[group][k] is None or d[group][k] == 0
+    for group, k in _SET_OR_NOT:
+        d[group][k] = d[group][k] is not None
+    d["actor"]["explore"] = d["actor"]["explore"] > 0
     d["noise"] = sorted(k for k, v in d["noise"].items() if v)
     d["eval"] = {"episodes": d["eval"]["episodes"], "half_width": d["eval"]["half_width"]}
     return d

@@ -79,7 +79,7 @@ class Trainer:
             for _ in range(k):
                 state, rec = step(state, learn)
                 rows.append(state["x"][0])
-            return state, torch.stack(rows) if rows else state["x"][:0, 0], rec
+            return state, torch.stack(rows) if rows else state["x"][:0], rec
 
         return run
 
