@@ -527,7 +527,8 @@ def against(args) -> None:
     dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
                            capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
     label = head + ("+changes" if dirty else "")
-    rows = []
+    rows = []  # (measure, REV's value, this tree's, speed-up of this tree, formatter)
+    seconds = lambda v: f"{v:.1f}"  # noqa: E731
     with worktree(args.against) as other:
         trees = {"rev": other, "head": ROOT}
         for tree in trees.values():
@@ -550,12 +551,12 @@ def against(args) -> None:
                                  f"N={n}")  # fmt: skip
             rows.append((f"learner steps/s, N={n} (learning loop)", rev, new, new / rev, fmt_rate))
             ms = lambda r, n=n: f"{1e3 * n / r:.4f}"  # noqa: E731
-            rows.append((f"ms per step, N={n}", rev, new, new / rev, None, ms))
+            rows.append((f"ms per step, N={n}", rev, new, new / rev, ms))
         # the whole default run: each tree's own compile default, only the user's overrides
         plain = {k: [x for x in v if x != "compile=always"] for k, v in extra.items()}
         if args.train:
             rev, new = alternate(lambda k: train_run(trees[k], plain[k])[0], "train.py warm")
-            rows.append(("`python scripts/train.py` wall s, warm cache", rev, new, rev / new, None))
+            rows.append(("`python scripts/train.py` wall s, warm cache", rev, new, rev / new, seconds))
         if args.cold:
 
             def cold(k):
@@ -565,7 +566,8 @@ def against(args) -> None:
                     return wall
 
             rev, new = alternate(cold, "train.py cold")
-            rows.append(("`python scripts/train.py` wall s, empty inductor cache", rev, new, rev / new, None))
+            name = "`python scripts/train.py` wall s, empty inductor cache"
+            rows.append((name, rev, new, rev / new, seconds))
     load_end = os.getloadavg()
     print(f"## {label} against {args.against}, side by side (medians of {args.repeats}, alternating)\n")
     print(machine_line(args, load_start, load_end) + "  ")
@@ -574,9 +576,8 @@ def against(args) -> None:
     print(f"Overrides: {over}; loop rates from learn_s={args.learn_s[0]:g} and {args.learn_s[1]:g}.\n")
     print(f"| measure | {args.against} | {label} | speed-up of {label} |")
     print("| --- | --- | --- | --- |")
-    for name, rev, new, ratio, fmt, *rest in rows:
-        f = rest[0] if rest else (fmt or (lambda v: f"{v:.1f}"))
-        print(f"| {name} | {f(rev)} | {f(new)} | {ratio:.2f}x |")
+    for name, rev, new, ratio, fmt in rows:
+        print(f"| {name} | {fmt(rev)} | {fmt(new)} | {ratio:.2f}x |")
 
 
 def main() -> None:
