@@ -23,8 +23,9 @@ def warm(cfg: Config) -> None:
     data = to_dict(cfg)  # the evaluation's one graph, on an episode of two steps
     data["eval"].update(episode_s=2 * plant.tau, settle_s=plant.tau)
     run_evaluation(validate(data), plant, controller, compile=True)
-    marker = compiled_marker(graph_key(cfg))
-    marker.write_text(json.dumps(graph_key(cfg), default=str))
+    key = graph_key(cfg)
+    marker = compiled_marker(key)
+    marker.write_text(json.dumps(key, default=str))
     marker.with_suffix(".lock").unlink(missing_ok=True)
 
 
