@@ -6,7 +6,7 @@ online rule and the batched trainer), ``slvsc_torch.evaluation`` (the protocol) 
 ``load_controller(path, learner=0)``, a frozen controller from a checkpoint.
 """
 
-__version__ = "0.2.0"
+__version__ = "0.2.0"  # the one version source: pyproject.toml reads it (CHANGELOG.md lists the versions)
 
 
 def load_controller(path, learner: int = 0, device: str = "cpu"):

@@ -61,6 +61,7 @@ class BPTTController:
     ) -> None:
         n, m = plant.n_coords, plant.n_inputs
         delta = [1.0] * n if delta is None else list(delta)
+        value: float  # each checked argument in turn
         for name, value, low in (("iterations", iterations, 0), ("horizon", horizon, 1), ("batch", batch, 1)):
             if int(value) != value or value < low:
                 raise ValueError(f"{name}={value!r} is not allowed; it must be an integer >= {low}")

@@ -61,14 +61,14 @@ class LQRController:
         if output not in OUTPUTS:
             raise ValueError(f"output={output!r} is not known; allowed: {list(OUTPUTS)}")
         n2, m = 2 * plant.n_coords, plant.n_inputs
-        Q = np.diag(np.ones(n2) if Q is None else np.asarray(Q, dtype=float))
-        R = np.diag(np.ones(m) if R is None else np.asarray(R, dtype=float))
-        if Q.shape != (n2, n2) or R.shape != (m, m):
+        Qm = np.diag(np.ones(n2) if Q is None else np.asarray(Q, dtype=float))
+        Rm = np.diag(np.ones(m) if R is None else np.asarray(R, dtype=float))
+        if Qm.shape != (n2, n2) or Rm.shape != (m, m):
             raise ValueError(f"Q needs {n2} entries (one per state) and R {m} (one per actuator)")
         A, B = linearize(plant)
-        P = solve_discrete_are(A, B, Q, R)
+        P = solve_discrete_are(A, B, Qm, Rm)
         self.a0 = operating_input(plant)
-        self.K = torch.from_numpy(np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A))  # (m, 2n)
+        self.K = torch.from_numpy(np.linalg.solve(Rm + B.T @ P @ B, B.T @ P @ A))  # (m, 2n)
         self.closed_loop_radius = float(np.abs(np.linalg.eigvals(A - B @ self.K.numpy())).max())
         self.limits = torch.tensor(plant.input_limits, dtype=torch.float64)
         self.output, self.n_learners = output, int(n_learners)

@@ -22,6 +22,8 @@ def per_learner(w: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
 class LearnerModule(nn.Module):
     """Base for batched-over-learners models: per-learner initialization and selection."""
 
+    obs: str  # what the model sees, set by each model class: "s", "xn" or "x" (see the controller's observe)
+
     def __init__(self, n_learners: int, **hparams) -> None:
         super().__init__()
         self.n_learners = int(n_learners)
@@ -57,6 +59,9 @@ class BatchedMLP(LearnerModule):
     ``(N, *batch, out_dim)`` (an action model with one output per actuator). ``bias=False`` drops
     ``b1`` and ``b2``: the network is then odd in ``z``.
     """
+
+    b1: nn.Parameter | None
+    b2: nn.Parameter | None
 
     def __init__(
         self, n_learners: int, in_dim: int, hidden: int, out_dim: int | None = None, bias: bool = True

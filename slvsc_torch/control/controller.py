@@ -24,6 +24,11 @@ class SelfLearningController(nn.Module):
     whole.
     """
 
+    critic: LearnerModule
+    actor: LearnerModule | None
+    output_map: OutputMap
+    delta: torch.Tensor
+
     def __init__(
         self,
         critic: LearnerModule,
@@ -75,10 +80,13 @@ class SelfLearningController(nn.Module):
 
     def pre_action(self, x: torch.Tensor, params: dict | None = None) -> torch.Tensor:
         """The action model's output ``v (N, *batch, m)`` before the map into Omega."""
-        obs = self.observe(x, self.actor.obs)
+        actor = self.actor
+        if actor is None:
+            raise ValueError("this controller has no action model; it acts by Eq. (14) (greedy_action)")
+        obs = self.observe(x, actor.obs)
         if params is None:
-            return self.actor(obs)
-        return functional_call(self.actor, params["actor"], (obs,))
+            return actor(obs)
+        return functional_call(actor, params["actor"], (obs,))
 
     def action(self, x: torch.Tensor, params: dict | None = None) -> torch.Tensor:
         """``u(x; Wa)`` in Omega with the straight-through gradient path to ``Wa`` (Eq. 18)."""

@@ -106,6 +106,7 @@ class QuadraticCritic(LinearInWeights):
     """
 
     obs = "xn"
+    iu: torch.Tensor
 
     def __init__(self, n_learners: int, state_dim: int, n_inputs: int = 1) -> None:
         super().__init__(n_learners, state_dim=state_dim, n_inputs=n_inputs)
@@ -166,10 +167,8 @@ class MLPCritic(LearnerModule):
         super().init_parameters(seed, learner_ids, stream, std if self.hidden_std is None else 1.0)
         if self.hidden_std is not None:
             with torch.no_grad():
-                self.net.W1.mul_(self.hidden_std)
-                self.net.b1.mul_(self.hidden_std)
-                self.net.w2.mul_(std)
-                self.net.b2.mul_(std)
+                for name, p in self.net.named_parameters():  # the hidden layer W1, b1; the output w2, b2
+                    p.mul_(self.hidden_std if name in ("W1", "b1") else std)
 
     def _J(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         if self.head == "joint":

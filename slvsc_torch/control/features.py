@@ -22,6 +22,8 @@ class RBFGrid(nn.Module):
     features, the product of one-dimensional Gaussians.
     """
 
+    grid: torch.Tensor
+
     def __init__(self, dim: int, centers: int = 7, span: float = 3.0) -> None:
         super().__init__()
         if centers < 2:

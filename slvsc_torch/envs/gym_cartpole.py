@@ -47,13 +47,14 @@ class CartPoleEnv(PlantEnv):
         render_mode: str | None = None,
         **plant_kwargs,
     ) -> None:
+        plant = CartPole(**plant_kwargs)
         super().__init__(
-            CartPole(**plant_kwargs),
+            plant,
             init_half_width=init_half_width,
             max_episode_steps=max_episode_steps,
             render_mode=render_mode,
         )
-        self.force_mag = self.plant.force_mag
+        self.force_mag = plant.force_mag
         self.theta_limit, self.y_limit = (float(v) for v in self.failure_limits[:2])
 
 

@@ -75,6 +75,7 @@ class PlantEnv(gymnasium.Env):
     """
 
     metadata = {"render_modes": [], "render_fps": 50}
+    action_space: spaces.Discrete
 
     def __init__(
         self,
@@ -125,8 +126,8 @@ class PlantEnv(gymnasium.Env):
         self._elapsed = 0
         self._steps_beyond_terminated: int | None = None
 
-    def _half_width(self, w: Sequence[float]) -> np.ndarray:
-        w = np.asarray(w, dtype=np.float64)
+    def _half_width(self, half_width: Sequence[float]) -> np.ndarray:
+        w = np.asarray(half_width, dtype=np.float64)
         n = self.n_state
         if w.shape != (n,) or not np.all(np.isfinite(w)) or np.any(w < 0):
             raise ValueError(
