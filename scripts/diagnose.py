@@ -2,7 +2,8 @@
 
 python scripts/diagnose.py fixed                 # u = F sign(s1 + a s2) for several a
 python scripts/diagnose.py checkpoint PATH       # surface action models: success by sign of w2/w1
-python scripts/diagnose.py learning [KEY=VALUE ...] # what the failing learners saw while learning
+python scripts/diagnose.py learning [OVERRIDE ...]  # what the failing learners saw while learning
+                                                  # (Hydra overrides, as train.py's: critic=mlp seed=3)
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import sys
 import torch
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, run_evaluation
-from slvsc_torch.config import Config, ConfigError, validate
+from slvsc_torch.config import ConfigError, compose, validate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
 
 
@@ -31,7 +32,7 @@ class FixedLaw:
 
 
 def fixed(learners: int, seed: int) -> None:
-    cfg = Config(learners=learners, seed=seed)
+    cfg = compose([f"learners={learners}", f"seed={seed}"])
     plant = build_plant(cfg)
     print("| a | success | episodes failed |\n|---|---|---|")
     for a in (-0.1, -0.01, 0.0, 0.005, 0.01, 0.05, 0.1, 0.3, 0.4, 0.5, 1.0):
@@ -72,18 +73,11 @@ def from_checkpoint(path: str) -> None:
 
 
 def learning(overrides: list[str]) -> None:
-    """Learn with the default config (plus ``overrides``), recording per learner the steps with cost
-    (U = 1) and failures, and how far the learned cart-loop gain moved after the first 2 s."""
-    from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
-
+    """Learn with the default config (plus Hydra ``overrides``, groups included), recording per learner
+    the steps with cost (U = 1) and failures, and how far the learned cart-loop gain moved after 2 s."""
     from slvsc_torch.build import use_compile
 
-    try:
-        merged = OmegaConf.merge(OmegaConf.structured(Config()), OmegaConf.from_dotlist(overrides))
-    except (OmegaConfBaseException, ValueError) as exc:
-        raise ConfigError(f"overrides {overrides!r} are not valid: {str(exc).splitlines()[0]}") from None
-    cfg = validate(OmegaConf.to_container(merged))
+    cfg = compose(overrides)
     if not _surface(cfg):
         raise ConfigError(f"actor.model={cfg.actor.model!r} is not allowed here; this needs SurfaceActor")
     plant = build_plant(cfg)
@@ -147,7 +141,7 @@ def main(argv=None) -> int:
     c = sub.add_parser("checkpoint")
     c.add_argument("path")
     e = sub.add_parser("learning")
-    e.add_argument("overrides", nargs="*", help="config overrides KEY=VALUE (e.g. seed=100)")
+    e.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. seed=100 critic=mlp)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     try:

@@ -35,17 +35,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-from hydra import compose, initialize_config_dir
-from omegaconf import OmegaConf
 
 from slvsc_torch.build import build_plant, run_evaluation
 from slvsc_torch.cli import fail
-from slvsc_torch.config import ConfigError, target_class, validate
+from slvsc_torch.config import ConfigError, compose, compose_data, target_class
 from slvsc_torch.errors import first_line
 from slvsc_torch.io.checkpoint import CheckpointError
 from slvsc_torch.runner import evaluate_checkpoint, train
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
 WAYS = ("learn", "frozen", "warm")
 NOT_MODEL = ("tau", "g")  # the sampling period and gravity are not model error
 
@@ -59,11 +56,6 @@ def physical_parameters(entry: dict) -> dict[str, float]:
             continue
         out[name] = float(entry.get(name, p.default))
     return out
-
-
-def config(overrides: list[str], name: str = "config") -> dict:
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return OmegaConf.to_container(compose(config_name=name, overrides=overrides), resolve=True)
 
 
 def cell(metrics: dict, failures: bool) -> str:
@@ -101,7 +93,7 @@ def run(args) -> None:
     if args.random < 0:
         raise ConfigError(f"--random {args.random} is not allowed; it must be >= 0")
     base = ["compile=never", "log.tensorboard=false", "log.progress=false", *args.overrides]
-    nominal = validate(config(base))
+    nominal = compose(base)
     params = physical_parameters(nominal.plant)
     wanted = args.params if args.params is not None else [p for p, v in params.items() if v != 0.0]
     unknown = [p for p in wanted if p not in params]
@@ -112,7 +104,7 @@ def run(args) -> None:
         raise ConfigError(f"--params {zero} have nominal value 0 and cannot be scaled")
     baselines = {}
     for name in args.baselines:
-        entry = config([*base, f"+controller={name}"], "config")["controller"]
+        entry = compose_data([*base, f"+controller={name}"])["controller"]
         # designed on the nominal plant, once
         baselines[name] = instantiate(
             entry, plant=build_plant(nominal), n_learners=nominal.learners, _convert_="all"
@@ -133,7 +125,7 @@ def run(args) -> None:
     for i, (change, label) in enumerate(rows):
         values = {p: params[p] * (1.0 + c) for p, c in change.items()}
         over = [*base, *(f"plant.{p}={v!r}" for p, v in values.items())]
-        cfg = validate(config(over))
+        cfg = compose(over)
         result = {"label": label, "values": values, "plant": cfg.plant["_target_"]}
         cells = []
         if not change and need_nominal:
@@ -144,7 +136,7 @@ def run(args) -> None:
             elif way == "frozen":
                 m = evaluate_checkpoint(cfg, str(ckpt))
             else:
-                m = train(validate(config([*over, f"init_from={ckpt}"])), tmp / f"warm_{i}")
+                m = train(compose([*over, f"init_from={ckpt}"]), tmp / f"warm_{i}")
             result[way] = m
             cells.append(cell(m, way != "frozen"))
         true_plant = build_plant(cfg)

@@ -22,6 +22,7 @@ import inspect
 import math
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from omegaconf import OmegaConf
@@ -340,17 +341,80 @@ def validate(data: dict) -> Config:
     return cfg
 
 
+# --- composing --------------------------------------------------------------------------------
+# the Hydra configs of a source checkout: the folder scripts/train.py reads (config_path="../conf")
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+
+
+def compose(overrides: list[str] = (), config_dir: str | None = None, config_name: str = "config") -> Config:
+    """The checked ``Config`` that ``scripts/train.py OVERRIDES`` runs: Hydra composes ``config_name``
+    from ``config_dir`` (default ``conf/``) with the command-line ``overrides`` (``["critic=mlp",
+    "seed=3"]``), then ``validate``. Every mistake, in an override or a value, is one ``ConfigError``
+    line naming it."""
+    return validate(compose_data(overrides, config_dir, config_name))
+
+
+def compose_data(
+    overrides: list[str] = (), config_dir: str | None = None, config_name: str = "config"
+) -> dict:
+    """What ``compose`` validates: the composed config as plain, resolved data (no ``hydra`` node), for
+    configs with keys beyond the schema (``evaluate``'s ``checkpoint``, ``+controller=lqr``)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.errors import HydraException
+
+    folder = CONF_DIR if config_dir is None else Path(config_dir).resolve()
+    try:
+        with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
+            cfg = hydra_compose(config_name=config_name, overrides=list(overrides))
+        data = OmegaConf.to_container(cfg, resolve=True)
+    except OmegaConfBaseException as exc:
+        raise ConfigError(_one_line(exc)) from None
+    except HydraException as exc:
+        raise ConfigError(_hydra_line(exc)) from None
+    data.pop("hydra", None)
+    return data
+
+
+def _hydra_line(exc: Exception) -> str:
+    """Hydra's composition error in one line: the override it names and what is allowed."""
+    lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+    if not lines:
+        return type(exc).__name__
+    head, rest = lines[0].rstrip("."), lines[1:]
+    if rest and rest[0].startswith("Available options in"):
+        options = []
+        for line in rest[1:]:
+            if line.startswith("Config search path"):
+                break
+            options.append(line)
+        missing = re.search(r"Could not find '(.+)/([^/']+)'", head)
+        if missing:
+            return f"{missing.group(1)}={missing.group(2)!r} is not known; allowed: {options}"
+        return f"{head}; allowed: {options}"
+    unknown = re.fullmatch(r"Could not override '([\w.]+)'", head)
+    if unknown and unknown.group(1).rpartition(".")[0] in ("", *_SECTIONS):
+        return _unknown_field(unknown.group(1))  # a schema field: a '+' (Hydra's advice) cannot add it
+    if rest and not rest[0].startswith(("See https", "Config search path")):
+        return f"{head}: {rest[0][:1].lower()}{rest[0][1:]}"
+    return head
+
+
 def _one_line(exc: OmegaConfBaseException) -> str:
     key = getattr(exc, "full_key", None) or "config"
     first = first_line(exc)
     if "not in" in first or "Key '" in first:
-        parent = key.rpartition(".")[0]
-        node = _SECTIONS.get(parent) if parent else Config
-        allowed = [f.name for f in dataclasses.fields(node)] if node else []
-        return f"unknown config field {key!r}; allowed here: {allowed}"
+        return _unknown_field(key)
     value = getattr(exc, "value", None)
     shown = f"={value!r}" if value is not None else ""
     return f"{key}{shown} is not allowed: {first}"
+
+
+def _unknown_field(key: str) -> str:
+    parent = key.rpartition(".")[0]
+    node = _SECTIONS.get(parent) if parent else Config
+    allowed = [f.name for f in dataclasses.fields(node)] if node else []
+    return f"unknown config field {key!r}; allowed here: {allowed}"
 
 
 _SECTIONS = {
@@ -358,6 +422,7 @@ _SECTIONS = {
     "critic": CriticConfig,
     "actor": ActorConfig,
     "failure": FailureConfig,
+    "noise": NoiseConfig,
     "eval": EvalConfig,
     "log": LogConfig,
     "checkpoint": CheckpointConfig,

@@ -10,7 +10,12 @@ def _one_thread():
 
 
 def small_config(**overrides) -> Config:
-    """A validated config for quick runs: few learners, short learning and evaluation."""
+    """A validated config for quick runs: few learners, short learning and evaluation.
+
+    Built by ``validate`` on the schema's defaults, which tests/test_config.py checks equal to what
+    ``compose()`` gives; the keywords are Python values (``**{"critic.model": {...}}`` replaces a
+    ``_target_`` entry whole, where a Hydra override would merge into it). For Hydra overrides and
+    groups (``critic=mlp``) use ``slvsc_torch.config.compose``."""
     data = to_dict(Config())
     data.update(learners=4, learn_s=0.4, log={"every_steps": 5, "tensorboard": True, "progress": False})
     data["eval"].update(episodes=2, episode_s=1.0, settle_s=0.5)

@@ -1,28 +1,43 @@
 """The real Hydra configs compose, and every bad value is refused with one line before any work."""
 
 import dataclasses
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from slvsc_torch.build import build_plant
-from slvsc_torch.config import Config, ConfigError, to_dict, validate
-
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
+from slvsc_torch.config import CONF_DIR, Config, ConfigError, compose, compose_data, to_dict, validate
 
 
-def composed(overrides=(), name="config"):
-    with initialize_config_dir(config_dir=CONF, version_base="1.3"):
-        cfg = compose(config_name=name, overrides=list(overrides))
-    data = OmegaConf.to_container(cfg, resolve=True)
-    data.pop("hydra", None)
-    return data
+def test_compose_takes_groups_and_fields_as_the_command_line_does():
+    cfg = compose(["critic=mlp", "seed=3"])
+    assert isinstance(cfg, Config) and cfg.seed == 3
+    assert cfg.critic.model["_target_"] == "slvsc_torch.control.critic.MLPCritic" and cfg.critic.cycles == 3
+    assert cfg.actor == Config().actor  # the other groups at their defaults
+
+
+BAD_OVERRIDES = [
+    ("critic=nope", "critic='nope' is not known; allowed: ['linear',"),
+    ("+experiment=nope", "experiment='nope' is not known; allowed: ['paper']"),
+    ("nokey=3", "unknown config field 'nokey'; allowed here: ['seed',"),
+    ("critic.nokey=1", "unknown config field 'critic.nokey'; allowed here: ['model',"),
+    ("plant.nokey=1", "Could not override 'plant.nokey': to append to your config use +plant.nokey=1"),
+    ("seed", "Error parsing override 'seed': missing EQUAL"),
+    ("seed=abc", "seed='abc' is not allowed"),
+    ("gamma=2", "gamma=2.0 is not allowed; it must satisfy 0 < gamma < 1"),
+]
+
+
+@pytest.mark.parametrize(("override", "message"), BAD_OVERRIDES, ids=[o for o, _ in BAD_OVERRIDES])
+def test_a_bad_override_is_one_line_naming_it(override, message):
+    with pytest.raises(ConfigError) as info:
+        compose(["seed=1", override])
+    text = str(info.value)
+    assert text.startswith(message) and "\n" not in text, text
 
 
 def test_default_config_keeps_section_5_2s_settings_but_the_cart_band():
-    cfg = validate(composed())
+    cfg = compose()
     plant = build_plant(cfg)
     assert (cfg.gamma, cfg.surface.c0, plant.tau) == (0.95, 10.0, 0.02)
     assert (cfg.lr_critic, cfg.lr_actor, cfg.learn_s, plant.input_limits) == (0.03, 0.03, 30.0, (10.0,))
@@ -30,14 +45,14 @@ def test_default_config_keeps_section_5_2s_settings_but_the_cart_band():
 
 
 def test_paper_experiment_restores_the_papers_band_and_no_exploration():
-    cfg = validate(composed(["+experiment=paper"]))
+    cfg = compose(["+experiment=paper"])
     assert cfg.surface.delta == [2.0, 24.0] and cfg.actor.explore == 0.0
     assert cfg.gamma == 0.95 and cfg.failure.cost == 20.0 and cfg.actor.update_on_failure
 
 
 def test_yaml_defaults_agree_with_the_schema_defaults():
     # the plant yaml lists the cart-pole's physical parameters (at the class defaults) for overriding
-    yaml, schema = validate(composed()), Config()
+    yaml, schema = compose(), Config()
     assert dataclasses.replace(yaml, plant=schema.plant) == schema
     assert vars(build_plant(yaml)) == vars(build_plant(schema))
 
@@ -77,7 +92,7 @@ GROUPS = [
 
 @pytest.mark.parametrize(("overrides", "expected"), GROUPS, ids=[" ".join(o) for o, _ in GROUPS])
 def test_config_groups_compose_and_validate(overrides, expected):
-    cfg = validate(composed(overrides))
+    cfg = compose(overrides)
     assert isinstance(cfg, Config) and cfg != Config()
     for dotted, value in expected.items():
         node = cfg
@@ -87,13 +102,13 @@ def test_config_groups_compose_and_validate(overrides, expected):
 
 
 def test_paper_experiment_selects_the_literal_models():
-    cfg = validate(composed(["+experiment=paper"]))
+    cfg = compose(["+experiment=paper"])
     models = (cfg.critic.model["_target_"], cfg.actor.model["_target_"], cfg.actor.output)
     assert models == (CRITIC + "RawLinearCritic", ACTOR + "RawLinearActor", "bang_bang")
 
 
 def test_evaluate_config_adds_only_the_checkpoint_field():
-    data = composed(name="evaluate")
+    data = compose_data(config_name="evaluate")
     assert data.pop("checkpoint") is None
     validate(data)
 
@@ -185,12 +200,12 @@ def test_model_options_give_only_their_model_and_any_schema_field_overrides_on_t
     """The group yamls repeat no schema field at its default (an option may set its own, as
     ``critic=mlp`` sets ``cycles``); every field still composes from the command line."""
     defaults = to_dict(Config())[group]
-    for option in sorted((Path(CONF) / group).glob("*.yaml")):
+    for option in sorted((CONF_DIR / group).glob("*.yaml")):
         own = OmegaConf.to_container(OmegaConf.load(option))
         assert "model" in own, option.name
         for key, value in own.items():
             assert key == "model" or (key in defaults and value != defaults[key]), (option.name, key)
-        cfg = validate(composed([f"{group}={option.stem}", f"{group}.cycles=3", f"{group}.init_std=0.2"]))
+        cfg = compose([f"{group}={option.stem}", f"{group}.cycles=3", f"{group}.init_std=0.2"])
         assert getattr(cfg, group).cycles == 3 and getattr(cfg, group).init_std == 0.2
 
 
@@ -199,9 +214,9 @@ def test_the_plant_yaml_lists_only_constructor_arguments_and_overrides_compose()
 
     from slvsc_torch.plants import CartPole
 
-    keys = set(OmegaConf.load(Path(CONF) / "plant" / "cartpole.yaml")) - {"_target_"}
+    keys = set(OmegaConf.load(CONF_DIR / "plant" / "cartpole.yaml")) - {"_target_"}
     assert keys <= set(inspect.signature(CartPole).parameters)
-    plant = build_plant(validate(composed(["plant.m_c=2.0", "+plant.input_limits=[5.0]"])))
+    plant = build_plant(compose(["plant.m_c=2.0", "+plant.input_limits=[5.0]"]))
     assert (
         plant.m_c == 2.0 and plant.input_limits == (5.0,) and plant.failure_limits == CartPole.failure_limits
     )

@@ -8,8 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from slvsc_torch.config import validate
-from tests.test_config import composed
+from slvsc_torch.config import compose
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ("README.md", "docs/results.md")
@@ -55,4 +54,4 @@ def test_each_documented_train_command_composes_and_validates(doc, command):
     overrides = overrides_of(command)
     if overrides is None:
         pytest.skip("needs a file of the user's or a Hydra plugin, is elided or holds a placeholder")
-    validate(composed(overrides))
+    compose(overrides)

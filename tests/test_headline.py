@@ -12,15 +12,14 @@ Measured on CPU (seed 7), the same at commits a732ea5 and 78edf6c (the rewritten
 
 import pytest
 
-from slvsc_torch.config import validate
+from slvsc_torch.config import compose
 from slvsc_torch.runner import train
-from tests.test_config import composed
 
 COMMON = ["learners=200", "seed=7", "log.tensorboard=false", "log.progress=false"]
 
 
 def success_rate(overrides, out):
-    metrics = train(validate(composed([*COMMON, *overrides])), out)
+    metrics = train(compose([*COMMON, *overrides]), out)
     assert metrics["n_learners"] == 200
     return metrics["success_rate"]
 

@@ -10,11 +10,10 @@ import pytest
 import torch
 
 from slvsc_torch.build import build_controller, controller_from, describe
-from slvsc_torch.config import Config, ConfigError, to_dict, validate
+from slvsc_torch.config import Config, ConfigError, compose, to_dict, validate
 from slvsc_torch.control.actor import MLPActor
 from slvsc_torch.control.critic import MLPCritic
 from slvsc_torch.runner import train
-from tests.test_config import composed
 
 CRITIC = "slvsc_torch.control.critic."
 LEARNED, UNTRAINED = 0.8, 0.4
@@ -81,7 +80,7 @@ def test_a_bad_mlp_option_is_one_line_naming_the_field(field, value):
 
 
 def test_the_shipped_option_rebuilds_from_its_checkpoint_description():
-    cfg = validate(composed(["critic=mlp", "actor=mlp", "learners=4", "dtype=float64"]))
+    cfg = compose(["critic=mlp", "actor=mlp", "learners=4", "dtype=float64"])
     assert cfg.critic.cycles == 3 and cfg.critic.model["symmetric"] and not cfg.actor.model["bias"]
     ctrl = build_controller(cfg)
     again = controller_from(describe(ctrl), ctrl.state_dict())
@@ -94,8 +93,8 @@ def test_the_shipped_option_rebuilds_from_its_checkpoint_description():
 
 
 def success_rate(overrides, out, learners=200, seed=7):
-    cfg = validate(composed([f"learners={learners}", f"seed={seed}", "log.tensorboard=false",
-                             "log.progress=false", "critic=mlp", "actor=mlp", *overrides]))  # fmt: skip
+    cfg = compose([f"learners={learners}", f"seed={seed}", "log.tensorboard=false",
+                   "log.progress=false", "critic=mlp", "actor=mlp", *overrides])  # fmt: skip
     return train(cfg, out)["success_rate"]
 
 
