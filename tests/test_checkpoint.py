@@ -55,7 +55,7 @@ def test_a_checkpoint_describes_its_controller_so_that_loading_needs_no_run_conf
         assert torch.equal(a(x), b(x))
 
 
-def test_a_checkpoint_of_the_earlier_format_is_refused_in_one_line(tmp_path):
+def test_a_format_1_checkpoint_is_refused_in_one_line(tmp_path):
     torch.save({"format": ckpt.FORMAT, "version": 1, "config": {}, "trainer": {}}, tmp_path / "v1.pt")
     with pytest.raises(CheckpointError, match=r"format version 1; this slvsc_torch reads version 2") as info:
         slvsc_torch.load_controller(tmp_path / "v1.pt")

@@ -5,7 +5,7 @@ see docs/results.md): after 30 s of online learning nearly every learner holds |
 10 s on, in ten fresh 60 s episodes; the same controllers without learning mostly do not, and Section
 5.2 read literally (``+experiment=paper``) almost never does.
 
-Measured on CPU (seed 7), the same at commits a732ea5 and 78edf6c (the rewritten engine): 0.93,
+Measured on CPU (seed 7): 0.93,
 0.165 and 0.01; over seeds 7-14: 0.93-0.985, 0.165-0.215 and 0-0.01. The thresholds 0.9, 0.4 and
 0.05 leave 6, 47 and 8 learners of 200 of room. About 30 s in all on one core.
 """
