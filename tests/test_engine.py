@@ -1,10 +1,9 @@
-"""The one learning engine (``learning/adhdp.py``, autograd through ``torch.func``) computes what the
-project's earlier autograd engine computed, for every model pair and option, and its compiled step
-computes what its eager step computes.
+"""The learning engine (``learning/adhdp.py``, autograd through ``torch.func``) computes the pinned
+reference numbers for every model pair and option, and its compiled step computes what its eager step
+computes.
 
 The reference numbers (``tests/data/engine_reference_6aaab76.pt``) were made by the autograd
-``Trainer`` + ``ADHDP`` of commit 6aaab76 (``tests/data/gen_engine_reference.py``), in float64, before
-that engine and the hand-derived ``fused`` engine were deleted.
+``Trainer`` + ``ADHDP`` of commit 6aaab76 (``tests/data/gen_engine_reference.py``), in float64.
 """
 
 from __future__ import annotations
@@ -74,21 +73,21 @@ def reference():
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_the_engine_gives_the_earlier_autograd_engines_numbers(case, reference):
+def test_the_engine_gives_the_reference_numbers(case, reference):
     ref = reference[case]
     t = make_trainer(case)
     rec = run(t)
     assert torch.equal(rec["failed"], ref["failed"]) and torch.equal(t.failures, ref["failures"])
     assert torch.equal(t.diverged, ref["diverged"])
     assert t.failures.sum() > 0  # the case exercises restarts and the failure target
-    # The earlier RLS rule recorded J after its update in float64 (``w = W.double()`` aliased W, which
-    # it then changed in place) and before it in float32; this engine records J before the update.
+    # The reference's RLS rule recorded J after its update in float64 (``w = W.double()`` aliased W,
+    # which it then changed in place) and before it in float32; this engine records J before the update.
     for key in ("e_c", "e_a", "U") if case == "rls" else ("J", "e_c", "e_a", "U"):
         torch.testing.assert_close(rec[key], ref[key], rtol=1e-9, atol=1e-11, msg=key)
     torch.testing.assert_close(t.x, ref["x"], rtol=1e-9, atol=1e-11)
     weights = {k: v for k, v in t.write_back().state_dict().items() if k != "delta"}
     assert weights.keys() == ref["weights"].keys()
-    for name, w in weights.items():  # the action models now carry an actuator axis: (N, m, ...)
+    for name, w in weights.items():  # action models carry an actuator axis (N, m, ...); the reference not
         torch.testing.assert_close(w, ref["weights"][name].view(w.shape), rtol=1e-9, atol=1e-11, msg=name)
 
 
