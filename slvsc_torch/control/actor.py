@@ -11,6 +11,7 @@ import torch
 from torch import nn
 
 from slvsc_torch.control.batched import BatchedMLP, LearnerModule, per_learner
+from slvsc_torch.control.critic import bipolar_sigmoid, state_scale
 from slvsc_torch.control.features import RBFGrid
 
 
@@ -93,9 +94,42 @@ class MLPActor(LearnerModule):
         return v if self.W is None else v + linear_out(obs, self.W)
 
 
+class SiWangActor(LearnerModule):
+    """Si and Wang's (2001) action network: ``v = bsig(w2 . bsig(W1 x / scale))``, no biases.
+
+    The raw state divided component-wise by ``scale`` (the plant's state order), one hidden layer of
+    ``hidden`` bipolar sigmoid units and a bipolar sigmoid output ``v`` in (-1, 1) per actuator
+    (4-6-1 on the cart-pole); the output map turns ``v`` into ``+/-F``. ``W1`` is
+    ``(N, hidden, state_dim)``, ``w2`` is ``(N, m, hidden)``.
+    """
+
+    obs = "x"
+    divisor: torch.Tensor
+
+    def __init__(
+        self,
+        n_learners: int,
+        state_dim: int,
+        n_inputs: int = 1,
+        hidden: int = 6,
+        scale: list[float] | None = None,
+    ) -> None:
+        values = state_scale(scale, state_dim)
+        super().__init__(n_learners, state_dim=state_dim, n_inputs=n_inputs, hidden=hidden, scale=values)
+        self.register_buffer("divisor", torch.tensor(values, dtype=torch.float64), persistent=False)
+        self.W1 = nn.Parameter(torch.zeros(n_learners, hidden, state_dim))
+        self.w2 = nn.Parameter(torch.zeros(n_learners, n_inputs, hidden))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        z = obs / self.divisor.to(obs.dtype)
+        h = bipolar_sigmoid(torch.einsum("n...i,nhi->n...h", z, self.W1))
+        return bipolar_sigmoid(linear_out(h, self.w2))
+
+
 ACTORS = {
     "linear": LinearActor,
     "surface": SurfaceActor,
     "raw": RawLinearActor,
     "mlp": MLPActor,
+    "si_wang": SiWangActor,
 }

@@ -182,6 +182,52 @@ class MLPCritic(LearnerModule):
         return self._J(obs, u)
 
 
+def bipolar_sigmoid(x: torch.Tensor) -> torch.Tensor:
+    """Si and Wang's (2001) unit ``(1 - e^-x) / (1 + e^-x)``, which equals ``tanh(x / 2)``; its
+    derivative is ``(1 - y^2) / 2``."""
+    return torch.tanh(0.5 * x)
+
+
+def state_scale(scale: list[float] | None, state_dim: int) -> list[float]:
+    """The per-state divisors of a Si-Wang model (``None``: all 1), checked: one number > 0 per state."""
+    values = [1.0] * state_dim if scale is None else [float(v) for v in scale]
+    if len(values) != state_dim or not all(v > 0 for v in values):
+        raise ValueError(f"scale={scale!r} is not allowed; it needs {state_dim} numbers > 0 (one per state)")
+    return values
+
+
+class SiWangCritic(LearnerModule):
+    """Si and Wang's (2001) critic network: ``J = w2 . bsig(W1 [x / scale, u/F])``, no biases.
+
+    One hidden layer of ``hidden`` bipolar sigmoid units (``bsig(q) = (1 - e^-q)/(1 + e^-q)``) on the
+    raw state divided component-wise by ``scale`` (in the plant's state order) and the normalized
+    action, and a linear output: 5-6-1 on the cart-pole. ``W1`` is ``(N, hidden, state_dim + m)``,
+    ``w2`` is ``(N, hidden)``.
+    """
+
+    obs = "x"
+    divisor: torch.Tensor
+
+    def __init__(
+        self,
+        n_learners: int,
+        state_dim: int,
+        n_inputs: int = 1,
+        hidden: int = 6,
+        scale: list[float] | None = None,
+    ) -> None:
+        values = state_scale(scale, state_dim)
+        super().__init__(n_learners, state_dim=state_dim, n_inputs=n_inputs, hidden=hidden, scale=values)
+        self.register_buffer("divisor", torch.tensor(values, dtype=torch.float64), persistent=False)
+        self.W1 = nn.Parameter(torch.zeros(n_learners, hidden, state_dim + n_inputs))
+        self.w2 = nn.Parameter(torch.zeros(n_learners, hidden))
+
+    def forward(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+        z = torch.cat((obs / self.divisor.to(obs.dtype), u), dim=-1)
+        h = bipolar_sigmoid(torch.einsum("n...i,nhi->n...h", z, self.W1))
+        return (h * per_learner(self.w2, h)).sum(-1)
+
+
 MLP_HEADS = ("joint", "action_product")
 
 CRITICS = {
@@ -190,4 +236,5 @@ CRITICS = {
     "quadratic": QuadraticCritic,
     "raw": RawLinearCritic,
     "mlp": MLPCritic,
+    "si_wang": SiWangCritic,
 }
