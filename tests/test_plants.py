@@ -12,7 +12,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from slvsc_torch.plants import Acrobot, CartPole, Pendulum, TwoLinkArm
+from slvsc_torch.plants import Acrobot, CartPole, Pendulum, TripleLinkCartPole, TwoLinkArm
 
 F64 = torch.float64
 # frictionless, physical forms (friction is the non-conservative part of C)
@@ -20,9 +20,14 @@ PLANTS = {
     "acrobot": lambda **kw: Acrobot(b=0.0, **kw),
     "cartpole": lambda **kw: CartPole(mu_c=0.0, mu_p=0.0, **kw),
     "pendulum": lambda **kw: Pendulum(b=0.0, **kw),
+    "triple_link_cartpole": lambda **kw: TripleLinkCartPole(cart_friction=0.0, joint_friction=0.0, **kw),
     "two_link_arm": lambda **kw: TwoLinkArm(b=0.0, **kw),
 }
 angles = st.floats(-math.pi, math.pi, allow_nan=False)
+# the energy test's (seconds, RK4 substeps of its 20-ms step) where a plant needs its own: the triple
+# link's light top link spins at up to 90 rad/s once fallen, so 2 s at 1.25 ms (drift 2e-7; 10 s at
+# 2.5 ms drifts 1e-4, and 10 s at 1.25 ms takes 12 s)
+ENERGY_RUN = {"triple_link_cartpole": (2.0, 16)}
 
 
 def states(plant, seed, n=64, scale=1.0):
@@ -32,7 +37,7 @@ def states(plant, seed, n=64, scale=1.0):
 
 @pytest.mark.parametrize("name", sorted(PLANTS))
 @settings(max_examples=50, deadline=None)
-@given(q=st.lists(angles, min_size=2, max_size=2))
+@given(q=st.lists(angles, min_size=4, max_size=4))  # the first n_coords of them
 def test_the_inertia_matrix_is_symmetric_positive_definite(name, q):
     plant = PLANTS[name]()
     D = plant.mass_matrix(torch.tensor(q[: plant.n_coords], dtype=F64))
@@ -55,11 +60,12 @@ def test_d_dot_minus_two_c_is_skew_symmetric(name):
 @pytest.mark.parametrize("name", sorted(PLANTS))
 def test_energy_is_conserved_without_input_or_friction(name):
     # RK4 at 2.5 ms: the two-link arm, released 0.5 rad from its target, swings at up to 28 rad/s
-    plant = PLANTS[name](tau=0.02, integrator="rk4", substeps=8)
+    seconds, substeps = ENERGY_RUN.get(name, (10.0, 8))
+    plant = PLANTS[name](tau=0.02, integrator="rk4", substeps=substeps)
     x = states(plant, 1, n=16, scale=0.5)
     e0 = plant.energy(x)
     zero = torch.zeros(16, plant.n_inputs, dtype=F64)
-    for _ in range(500):  # 10 s
+    for _ in range(int(round(seconds / 0.02))):
         x = plant.step(x, zero)
     assert ((plant.energy(x) - e0).abs() / e0.abs().clamp_min(1.0)).max() < 1e-5
 
