@@ -7,8 +7,8 @@ builds its step as a closure of the same code, so the ninth one in a process wou
 whose cache lives and dies with it; inductor's on-disk cache still makes a second compile of the same
 graph take about a second instead of tens.
 
-Two inductor options apply to every compiled step (``OPTIONS``; ``scripts/bench_learn.py`` measures
-them, docs/results.md has the figures; both are no-ops on CUDA):
+Two inductor options apply to every compiled step (``OPTIONS``; ``scripts/bench/bench_learn.py``
+measures them, docs/results.md has the figures; both are no-ops on CUDA):
 
 - ``cpp.enable_tiling_heuristics=False``: the step reads its small trailing axes (a state's 4
   components, 2 sliding variables) with a stride, and the heuristic then declines to vectorize the

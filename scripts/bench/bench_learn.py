@@ -3,27 +3,28 @@
 Three implementations of the same step, at each number of learners:
 
 (a) plain: one learner at a time, one step at a time, torch.nn modules of the same models, autograd
-    (``loss.backward()``) and ``torch.optim.SGD``; written out plainly below (no batching), always on
-    the CPU;
+    (``loss.backward()``) and ``torch.optim.SGD``; written out plainly in plain.py beside this file
+    (no batching), always on the CPU;
 (b) the engine, eager: ``Trainer(rule, compile=False).learn_step()``, ``rule = ADHDP`` (all learners in
     one tensor program, gradients by ``torch.func.grad``);
 (c) the engine, compiled: ``Trainer(rule, compile=True)``, the whole step ``torch.compile``'d
     (``fullgraph=True``, ``dynamic=False``), one step per call.
 
-The models are those of the default config (``slvsc_torch.config.Config``) unless ``--critic`` /
-``--actor`` say otherwise. Rates are medians over repeats after a warm-up. The compile time of (c) is
-reported apart, twice per number of learners: "cold", the first compile of that shape in this process
-(inductor's caches start empty in a fresh folder unless ``--warm-cache``), and "warm", a second compile
-of the same shape in a fresh ``Trainer`` after ``torch._dynamo.reset()`` (what a later run pays when
-inductor's on-disk cache already holds the step). (a) loops over learners, so its rate does not depend
-on how many there are; it is measured on at most ``--plain-learners`` of them.
+The models are those of the default config (``slvsc_torch.config.compose()``) unless ``--critic``
+/ ``--actor`` name another option of their group. Rates are medians over repeats after a warm-up. The
+compile time of (c) is reported apart, twice per number of learners: "cold", the first compile of that
+shape in this process (inductor's caches start empty in a fresh folder unless ``--warm-cache``), and
+"warm", a second compile of the same shape in a fresh ``Trainer`` after ``torch._dynamo.reset()``
+(what a later run pays when inductor's on-disk cache already holds the step). (a) loops over learners,
+so its rate does not depend on how many there are; it is measured on at most ``--plain-learners`` of
+them.
 
-    python scripts/bench_learn.py                  # the full table
-    python scripts/bench_learn.py --quick          # fewer repeats, learners 1, 256, 4096
-    python scripts/bench_learn.py --impl bc --learners 1 4096 --device cuda
-    python scripts/bench_learn.py --memory         # peak RSS after 30 s and 300 s of learning
-    python scripts/bench_learn.py --against be3dcaa --learners 1 4096   # side by side with a commit
-    python scripts/bench_learn.py --against be3dcaa --train --cold      # whole train.py runs, too
+    python scripts/bench/bench_learn.py                  # the full table
+    python scripts/bench/bench_learn.py --quick          # fewer repeats, learners 1, 256, 4096
+    python scripts/bench/bench_learn.py --impl bc --learners 1 4096 --device cuda
+    python scripts/bench/bench_learn.py --memory         # peak RSS after 30 s and 300 s of learning
+    python scripts/bench/bench_learn.py --against be3dcaa --learners 1 4096   # side by side with a commit
+    python scripts/bench/bench_learn.py --against be3dcaa --train --cold      # whole train.py runs, too
 
 ``--against REV`` checks REV out in a temporary git worktree and times each case through each tree's
 own ``scripts/train.py``, the two trees alternating, so that both see the same machine at the same
@@ -46,23 +47,20 @@ if "--warm-cache" not in sys.argv and "--against" not in sys.argv:
 import argparse
 import contextlib
 import json
-import platform
 import re
 import resource
 import statistics
 import subprocess
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import torch
-import yaml
-from torch import nn
+from common import ROOT, fmt_rate, git_commit
+from common import machine_line as common_machine_line
+from plain import PlainLearner
 
-from slvsc_torch.build import build_controller, build_plant, build_trainer  # noqa: E402
-from slvsc_torch.config import Config, to_dict, validate  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]  # for conf/
+from slvsc_torch.build import build_controller, build_plant, build_trainer
+from slvsc_torch.config import Config, ConfigError, compose
 
 IMPLEMENTATIONS = {
     "a": "(a) plain per-learner autograd",
@@ -71,186 +69,14 @@ IMPLEMENTATIONS = {
 }
 
 
-# --- (a) the plain reference: one learner, torch.nn, autograd -------------------------------------
-class RBF(nn.Module):
-    """Gaussian radial basis functions on a ``centers x centers`` grid over ``z = s / delta``."""
-
-    def __init__(self, centers: int, span: float) -> None:
-        super().__init__()
-        self.span = span
-        self.register_buffer("grid", torch.linspace(-span, span, centers))
-        self.inv_two_sigma2 = 1.0 / (2.0 * (2.0 * span / (centers - 1)) ** 2)
-
-    def forward(self, z: torch.Tensor) -> torch.Tensor:
-        g = torch.exp(
-            -((z.clamp(-self.span, self.span).unsqueeze(-1) - self.grid) ** 2) * self.inv_two_sigma2
-        )
-        return (g[0].unsqueeze(-1) * g[1].unsqueeze(-2)).flatten()
-
-
-# the library's models the plain reference writes out, by class name
-PLAIN_CRITICS = {"LinearCritic": "linear", "RawLinearCritic": "raw", "MLPCritic": "mlp"}
-PLAIN_ACTORS = {
-    "LinearActor": "linear",
-    "SurfaceActor": "surface",
-    "RawLinearActor": "raw",
-    "MLPActor": "mlp",
-}
-
-
-def plain_spec(module, table: dict, init_std: float, what: str) -> SimpleNamespace:
-    """The plain model's kind and sizes, read from the library's built ``module`` (one learner)."""
-    cls = type(module).__name__
-    if cls not in table:
-        raise SystemExit(f"{what} {cls}: the plain reference (a) has {sorted(table)}; use --impl bc")
-    spec = SimpleNamespace(name=table[cls], init_std=init_std)
-    if hasattr(module, "features"):  # RBF grid
-        spec.centers, spec.span = module.features.centers, module.features.span
-    if hasattr(module, "net"):  # BatchedMLP: W1 is (learners, hidden, in)
-        spec.hidden = module.net.W1.shape[1]
-    return spec
-
-
-class PlainCritic(nn.Module):
-    def __init__(self, c: SimpleNamespace) -> None:
-        super().__init__()
-        name = self.name = c.name
-        if name == "linear":  # J = W . [psi(z), psi(z) u/F]
-            self.rbf = RBF(c.centers, c.span)
-            self.out = nn.Linear(2 * c.centers**2, 1, bias=False)
-        elif name == "raw":  # J = W . [x, u/F, 1]
-            self.out = nn.Linear(6, 1, bias=False)
-        elif name == "mlp":  # J = w2 . tanh(W1 (z, u/F) + b1) + b2
-            self.out = nn.Sequential(nn.Linear(3, c.hidden), nn.Tanh(), nn.Linear(c.hidden, 1))
-        else:
-            raise SystemExit(f"critic {name!r}: the plain reference has linear, raw and mlp")
-        for p in self.parameters():
-            nn.init.normal_(p, std=c.init_std)
-
-    def forward(self, x: torch.Tensor, z: torch.Tensor, un: torch.Tensor) -> torch.Tensor:
-        if self.name == "linear":
-            psi = self.rbf(z)
-            return self.out(torch.cat((psi, psi * un))).squeeze(-1)
-        if self.name == "raw":
-            return self.out(torch.cat((x, un, torch.ones_like(un)))).squeeze(-1)
-        return self.out(torch.cat((z, un))).squeeze(-1)
-
-
-class PlainActor(nn.Module):
-    def __init__(self, a: SimpleNamespace) -> None:
-        super().__init__()
-        name = self.name = a.name
-        if name == "linear":  # v = W . psi(z)
-            self.rbf = RBF(a.centers, a.span)
-            self.out = nn.Linear(a.centers**2, 1, bias=False)
-        elif name == "surface":  # v = W . z
-            self.out = nn.Linear(2, 1, bias=False)
-        elif name == "raw":  # v = W . [x, 1]
-            self.out = nn.Linear(5, 1, bias=False)
-        elif name == "mlp":
-            self.out = nn.Sequential(nn.Linear(2, a.hidden), nn.Tanh(), nn.Linear(a.hidden, 1))
-        else:
-            raise SystemExit(f"actor {name!r}: the plain reference has linear, surface, raw, mlp and greedy")
-        for p in self.parameters():
-            nn.init.normal_(p, std=a.init_std)
-
-    def forward(self, x: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
-        if self.name == "linear":
-            return self.out(self.rbf(z)).squeeze(-1)
-        if self.name == "raw":
-            return self.out(torch.cat((x, torch.ones_like(x[:1])))).squeeze(-1)
-        return self.out(z).squeeze(-1)
-
-
-class PlainLearner:
-    """One learner of Section 4.2 written the ordinary way: modules, a loss, ``backward``, SGD.
-
-    The models' kinds and sizes, the constants (force, failure limits, start box) and the learning
-    settings are read from the library's built learning rule ``rule`` (one learner, CPU), so that both
-    step the same problem; ``cfg`` gives only the initial weights' spread.
-    """
-
-    def __init__(self, cfg: Config, rule) -> None:
-        self.plant, self.st = rule.plant, rule.settings
-        ctrl = rule.controller
-        if ctrl.output_map.n_inputs != 1:
-            raise SystemExit("the plain reference (a) has one actuator; use --impl bc for this plant")
-        self.F = ctrl.output_map.limits[0]
-        self.gradient = ctrl.output_map.gradient
-        self.c0, self.delta = ctrl.c0, ctrl.delta.detach().cpu().clone()
-        self.limits = rule.limits.cpu()
-        self.half_width = torch.tensor(rule.init_half_width)
-        self.critic = PlainCritic(plain_spec(ctrl.critic, PLAIN_CRITICS, cfg.critic.init_std, "critic"))
-        self.actor = None
-        if ctrl.actor is not None:
-            self.actor = PlainActor(plain_spec(ctrl.actor, PLAIN_ACTORS, cfg.actor.init_std, "actor"))
-        self.opt_c = torch.optim.SGD(self.critic.parameters(), lr=self.st.lr_critic)
-        self.opt_a = (
-            None if self.actor is None else torch.optim.SGD(self.actor.parameters(), lr=self.st.lr_actor)
-        )
-        self.x = self.restart()
-
-    def restart(self) -> torch.Tensor:
-        return (2 * torch.rand(self.half_width.shape) - 1) * self.half_width
-
-    def z(self, x):
-        n = x.shape[-1] // 2
-        return (self.c0 * x[:n] + x[n:]) / self.delta
-
-    def u_of(self, v):  # the bang-bang output map, straight-through the surrogate
-        hard = torch.where(v >= 0, self.F, -self.F).detach()
-        soft = self.F * (torch.tanh(v) if self.gradient == "tanh" else v)
-        return hard + soft - soft.detach()
-
-    @torch.no_grad()
-    def act(self, x):
-        z = self.z(x)
-        if self.actor is None:  # greedy, Eq. (14)
-            J = [self.critic(x, z, torch.full((1,), s)) for s in (-1.0, 1.0)]
-            return torch.tensor([self.F if J[1] < J[0] else -self.F])
-        return torch.where(self.actor(x, z) >= 0, self.F, -self.F).reshape(1)
-
-    def step(self) -> None:
-        st, x = self.st, self.x
-        u = self.act(x)
-        if st.explore > 0 and torch.rand(()) < st.explore:
-            u = -u
-        x_next = self.plant.step(x, u)
-        failed = bool(((x_next.abs() > self.limits) | ~x_next.isfinite()).any())
-        n = x_next.shape[-1] // 2
-        s_next = self.c0 * x_next[:n] + x_next[n:]
-        U = 1.0 if failed or bool((s_next.abs() >= self.delta).any()) else 0.0
-        with torch.no_grad():  # the target of Eq. (15), held fixed
-            if failed and st.failure_cost is not None:
-                target = torch.tensor(st.failure_cost)
-            else:
-                target = U + st.gamma * self.critic(x_next, self.z(x_next), self.act(x_next) / self.F)
-        z = self.z(x)
-        e_c = self.critic(x, z, u / self.F) - target
-        self.opt_c.zero_grad()
-        (0.5 * e_c**2).backward()  # Eq. (16)
-        self.opt_c.step()
-        if self.actor is not None:  # Eq. (17)-(18)
-            J_a = self.critic(x, z, self.u_of(self.actor(x, z)).reshape(1) / self.F)
-            self.opt_a.zero_grad()
-            (0.5 * J_a**2).backward()
-            self.opt_a.step()
-        self.x = self.restart() if failed else x_next
-
-
 # --- the library's engine ---------------------------------------------------------------------------
 def config(args, learners: int, device: str | None = None) -> Config:
-    """The default config, with ``--critic`` / ``--actor`` taken from their ``conf/`` group files."""
-    data = to_dict(Config())
-    for group, name in (("critic", args.critic), ("actor", args.actor)):
-        if name:
-            path = ROOT / "conf" / group / f"{name}.yaml"
-            if not path.is_file():
-                allowed = sorted(q.stem for q in path.parent.glob("*.yaml"))
-                raise SystemExit(f"--{group} {name!r} is not known; allowed: {allowed}")
-            data[group].update(yaml.safe_load(path.read_text()) or {})
-    data.update(learners=learners, device=device or args.device)
-    return validate(data)
+    """The default config, with ``--critic`` / ``--actor`` the options of their ``conf/`` groups."""
+    groups = [f"{g}={name}" for g, name in (("critic", args.critic), ("actor", args.actor)) if name]
+    try:
+        return compose([*groups, f"learners={learners}", f"device={device or args.device}"])
+    except ConfigError as exc:
+        raise SystemExit(f"bench_learn: {exc}") from None
 
 
 def model_names(cfg: Config) -> str:
@@ -288,9 +114,8 @@ def make_runner(impl: str, args, learners: int):
     if impl == "a":
         torch.manual_seed(0)
         rule = library_trainer(args, 1, device="cpu").rule
-        learners_ = [
-            PlainLearner(config(args, 1, "cpu"), rule) for _ in range(min(learners, args.plain_learners))
-        ]
+        one = config(args, 1, "cpu")
+        learners_ = [PlainLearner(one, rule) for _ in range(min(learners, args.plain_learners))]
 
         def run(steps):
             for _ in range(steps):
@@ -339,10 +164,6 @@ def measure(impl: str, args, learners: int) -> dict:
     }
 
 
-def fmt_rate(r: float) -> str:
-    return f"{r / 1e6:.2f} M" if r >= 1e6 else f"{r / 1e3:.1f} k" if r >= 1e3 else f"{r:.0f}"
-
-
 def fmt_ratio(x: float) -> str:
     return f" ({x:.0f}x)" if x >= 10 else f" ({x:.2g}x)"
 
@@ -368,30 +189,11 @@ def table(results: dict, sizes: list[int], key: str) -> list[str]:
     return lines
 
 
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "?"
-
-
-def fmt_load(load: tuple[float, float, float]) -> str:
-    return "/".join(f"{v:.2f}" for v in load)
-
-
 def machine_line(args, load_start, load_end=None) -> str:
     device = args.device
     if device == "cuda":
         device += f" ({torch.cuda.get_device_name()}; (a) on the CPU)"
-    end = f", {fmt_load(load_end)} at end" if load_end is not None else ""
-    return (
-        f"Machine: {cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"torch {torch.__version__}, {args.threads} torch thread(s), device {device}; load average "
-        f"(1/5/15 min) {fmt_load(load_start)} at start{end}"
-    )
+    return common_machine_line(f"{args.threads} torch thread(s), device {device}", load_start, load_end)
 
 
 # --- memory: peak RSS of long runs, each in a fresh process ----------------------------------------
@@ -522,10 +324,7 @@ def wait_for_warmers(limit_s: float = 900.0) -> None:
 
 def against(args) -> None:
     load_start = os.getloadavg()
-    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                          capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
-    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
+    head, dirty = git_commit(short=True)
     label = head + ("+changes" if dirty else "")
     rows = []  # (measure, REV's value, this tree's, speed-up of this tree, formatter)
     seconds = lambda v: f"{v:.1f}"  # noqa: E731

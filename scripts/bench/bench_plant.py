@@ -4,10 +4,10 @@ Plant steps per second = batch * steps / time, median over repeats after warm-up
 vector env (NumPy), ``CartPole.step`` eager, and ``torch.compile``'d (``compiled_step``, one fused
 kernel); ratios against Gymnasium. Examples::
 
-    python scripts/bench_plant.py                      # torch's default intra-op threads
-    python scripts/bench_plant.py --threads 1
-    python scripts/bench_plant.py --busy --threads 2 1 --batches 4096 65536
-    python scripts/bench_plant.py --quick
+    python scripts/bench/bench_plant.py                # torch's default intra-op threads
+    python scripts/bench/bench_plant.py --threads 1
+    python scripts/bench/bench_plant.py --busy --threads 2 1 --batches 4096 65536
+    python scripts/bench/bench_plant.py --quick
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 import torch
+from common import cpu_model, fmt_load, fmt_rate
 
 from slvsc_torch.plants import CartPole
 from slvsc_torch.plants.compiled import aot_compiled_step, compiled_step
@@ -135,12 +136,6 @@ def compile_for(plant: CartPole, batch: int, dtype: torch.dtype, mode: str | Non
     return step, seconds
 
 
-def fmt_rate(r: float) -> str:
-    if r != r:
-        return "-"
-    return f"{r / 1e6:.3g} M" if r >= 1e6 else f"{r / 1e3:.3g} k"
-
-
 def spin() -> None:
     while True:
         pass
@@ -209,8 +204,8 @@ def notes(args, load_before, load_after) -> str:
             "\nNotes:",
             f"- torch {torch.__version__}, gymnasium {gymnasium.__version__}, numpy {np.__version__}, "
             f"Python {platform.python_version()}, {os.cpu_count()} CPUs ({cpu_model()}).",
-            f"- load average (1/5/15 min) before {'/'.join(f'{v:.2f}' for v in load_before)}, "
-            f"after {'/'.join(f'{v:.2f}' for v in load_after)}{busy}.",
+            f"- load average (1/5/15 min) before {fmt_load(load_before)}, "
+            f"after {fmt_load(load_after)}{busy}.",
             "- gym vector = gymnasium CartPoleVectorEnv(num_envs=batch).step with random actions in {0, 1}, "
             "timed with all of its own work: action-space check, float64 dynamics, termination and "
             "truncation, NEXT_STEP autoreset of done envs (fresh random states), float32 observation copy. "
@@ -226,17 +221,6 @@ def notes(args, load_before, load_after) -> str:
             "- --busy: one background process spins a core during all measurements.",
         ]
     )
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.machine()
 
 
 def main(argv: list[str] | None = None) -> None:

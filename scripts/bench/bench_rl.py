@@ -11,7 +11,8 @@ from ``theta0 ~ U[-0.1, 0.1]`` rad, other states 0. The test starts depend only 
 starts for a given seed; the test runs the float64 plant of the Gymnasium adapter, and test episodes
 are neither counted as training steps nor as training wall time (both are reported).
 
-- ``slvsc`` (this method): the project's default ``Config()`` (plus ``--override key=value``) with
+- ``slvsc`` (this method): the project's default config (``slvsc_torch.config.compose``, plus the Hydra
+  overrides of ``--override``, as train.py takes them: ``critic=mlp actor=mlp``, ``lr_actor=0.01``) with
   ``seed=s``, ``learners=1``, trained online by the library's ``Trainer`` (failures restart the plant),
   stepped by ``--compile`` (default ``always``: the step ``torch.compile``'d whole; its compile time is
   measured before learning starts and reported apart from the training wall time; ``never``: eager);
@@ -33,10 +34,10 @@ they do not (``untrained_passes=False``), so that those seeds do not flatter it.
 
 Usage::
 
-    python scripts/bench_rl.py                     # 10 seeds (0..9), all three methods
-    python scripts/bench_rl.py --quick             # a smoke run (2 seeds, short tests; not the benchmark)
-    python scripts/bench_rl.py --methods slvsc --override lr_actor=0.01 --seeds 3
-    python scripts/bench_rl.py --methods slvsc --compile never     # this method's eager step
+    python scripts/bench/bench_rl.py                  # 10 seeds (0..9), all three methods
+    python scripts/bench/bench_rl.py --quick          # a smoke run (2 seeds, short tests; not the benchmark)
+    python scripts/bench/bench_rl.py --methods slvsc --override lr_actor=0.01 --seeds 3
+    python scripts/bench/bench_rl.py --methods slvsc --compile never  # this method's eager step
 """
 
 from __future__ import annotations
@@ -45,9 +46,7 @@ import argparse
 import copy
 import json
 import os
-import platform
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Callable
@@ -56,10 +55,10 @@ from pathlib import Path
 
 import numpy as np
 import torch
-import yaml
+from common import machine_line, machine_notes
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of, use_compile
-from slvsc_torch.config import Config, ConfigError, to_dict, validate
+from slvsc_torch.config import ConfigError, compose_data, validate
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
 from slvsc_torch.rng import STREAM_EVAL, random_states
@@ -402,24 +401,14 @@ def per_run_table(results: list[RunResult]) -> str:
 
 # --- command line --------------------------------------------------------------------------------
 def parse_overrides(items: list[str]) -> dict:
-    data = to_dict(Config())
+    """The default config with Hydra ``items`` (groups too), composed and checked, as plain data."""
     for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep:
-            raise ConfigError(f"override {item!r} is not key=value")
+        key = item.partition("=")[0].lstrip("+~")
         if key in ("seed", "learners"):
             raise ConfigError(f"{key} is set by the benchmark (seed=0..N-1, learners=1); use --seeds")
         if key == "compile":
             raise ConfigError("compile is set by --compile (never or always)")
-        node = data
-        *head, last = key.split(".")
-        for part in head:
-            if not isinstance(node.get(part), dict):
-                raise ConfigError(f"unknown config field {key!r}")
-            node = node[part]
-        if last not in node:
-            raise ConfigError(f"unknown config field {key!r}; allowed here: {sorted(node)}")
-        node[last] = yaml.safe_load(raw)
+    data = compose_data(items)
     validate(data)
     return data
 
@@ -428,33 +417,6 @@ def parse_seeds(text: str) -> list[int]:
     if "," in text:
         return [int(s) for s in text.split(",") if s.strip()]
     return list(range(int(text)))
-
-
-def machine_notes() -> dict:
-    def run(cmd):
-        try:
-            return subprocess.run(cmd, capture_output=True, text=True, timeout=10).stdout.strip()
-        except (OSError, subprocess.SubprocessError):
-            return "?"
-
-    root = Path(__file__).resolve().parents[1]
-    commit = run(["git", "-C", str(root), "rev-parse", "HEAD"])
-    dirty = run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"])
-    cpu = "?"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {
-        "commit": commit + (" (tracked files modified)" if dirty else ""),
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "cpu": cpu,
-        "cpus": os.cpu_count(),
-    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -530,11 +492,7 @@ def main(argv: list[str] | None = None) -> int:
         print("**--quick: a smoke run with short tests and budgets; these numbers are not the benchmark.**\n")
     print(f"Command: `{cmd}`  ")
     print(f"Commit: {notes['commit']}  ")
-    print(
-        f"Machine: {notes['cpu']}, {notes['cpus']} CPUs, Python {notes['python']}, torch {notes['torch']}, "
-        f"1 torch thread, one process; load average (1/5/15 min) {fmt_load(load_start)} at start, "
-        f"{fmt_load(load_end)} at end  "
-    )
+    print(machine_line("1 torch thread, one process", load_start, load_end) + "  ")
     print(
         f"Criterion: first checkpoint whose deterministic controller survives {args.episode_s:g} s in each "
         f"of {args.episodes} test episodes from theta0 ~ U[-0.1, 0.1] (starts fixed per seed, shared by all "
@@ -579,10 +537,6 @@ def main(argv: list[str] | None = None) -> int:
         }
         args.json.write_text(json.dumps(payload, indent=2))
     return 0
-
-
-def fmt_load(load: tuple[float, float, float]) -> str:
-    return "/".join(f"{v:.2f}" for v in load)
 
 
 def verdict(ratio: str) -> str:
