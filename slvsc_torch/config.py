@@ -393,6 +393,12 @@ def _hydra_line(exc: Exception) -> str:
             return f"{missing.group(1)}={missing.group(2)!r} is not known; allowed: {options}"
         return f"{head}; allowed: {options}"
     unknown = re.fullmatch(r"Could not override '([\w.]+)'", head)
+    inner = getattr(exc.__cause__, "full_key", None)
+    if unknown and inner not in (None, unknown.group(1)):  # a mapping value merges into the entry there
+        return (
+            f"{head}: {inner} is not a key of the entry the value merges into; select another entry "
+            "with its group (plant=..., critic=..., actor=...)"
+        )
     if unknown and unknown.group(1).rpartition(".")[0] in ("", *_SECTIONS):
         return _unknown_field(unknown.group(1))  # a schema field: a '+' (Hydra's advice) cannot add it
     if rest and not rest[0].startswith(("See https", "Config search path")):

@@ -18,10 +18,14 @@ def test_compose_takes_groups_and_fields_as_the_command_line_does():
 
 BAD_OVERRIDES = [
     ("critic=nope", "critic='nope' is not known; allowed: ['linear',"),
-    ("+experiment=nope", "experiment='nope' is not known; allowed: ['paper']"),
+    ("+experiment=nope", "experiment='nope' is not known; allowed: ['paper'"),
     ("nokey=3", "unknown config field 'nokey'; allowed here: ['seed',"),
     ("critic.nokey=1", "unknown config field 'critic.nokey'; allowed here: ['model',"),
     ("plant.nokey=1", "Could not override 'plant.nokey': to append to your config use +plant.nokey=1"),
+    (  # a mapping merges into the entry there: another class's arguments are a group option
+        "critic.model={_target_: slvsc_torch.control.critic.MLPCritic, hidden: 16}",
+        "Could not override 'critic.model': critic.model.hidden is not a key of the entry",
+    ),
     ("seed", "Error parsing override 'seed': missing EQUAL"),
     ("seed=abc", "seed='abc' is not allowed"),
     ("gamma=2", "gamma=2.0 is not allowed; it must satisfy 0 < gamma < 1"),
