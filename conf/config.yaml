@@ -11,6 +11,7 @@ defaults:
   - plant: cartpole
   - critic: linear
   - actor: surface
+  - protocol: frozen
   - _self_
 
 hydra:

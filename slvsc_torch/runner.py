@@ -130,7 +130,10 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     """Learn for ``cfg.learn_s``, freeze, evaluate; write checkpoints, TensorBoard, metrics and plot.
 
     Returns the metrics. Raises ``Interrupted`` after writing a checkpoint on SIGINT/SIGTERM.
+    ``protocol.name="trials"`` runs Si and Wang's protocol instead (``train_trials``).
     """
+    if cfg.protocol.name == "trials":
+        return train_trials(cfg, out_dir)
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     ckpt_path = out_dir / "checkpoints" / "last.pt"
@@ -245,6 +248,77 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if logger:
         fig = states_figure(figure_traj.cpu(), plant, cfg.learn_s)
         logger.log_figure("figures/states", fig, learn_steps)
+        logger.log_hparams(
+            _flat_hparams(to_dict(cfg)),
+            {f"final/{k}": _scalar(v) for k, v in metrics.items() if _scalar(v) is not None},
+        )
+        logger.close()
+    return metrics
+
+
+def train_trials(cfg: Config, out_dir: str | Path) -> dict:
+    """Si and Wang's protocol (``slvsc_torch.learning.trials``): every learner learns online until one
+    trial lasts ``protocol.balance_steps`` or ``protocol.max_trials`` trials have failed. Writes
+    metrics.json and a final checkpoint (the weights at the end; the run is not resumable). On
+    SIGINT/SIGTERM it writes the checkpoint and raises ``Interrupted``."""
+    from slvsc_torch.learning.trials import run_trials
+
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    torch.set_num_threads(cfg.threads)
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
+    p = cfg.protocol
+    plant = build_plant(cfg)
+    controller = build_controller(cfg, plant)
+    if cfg.init_from:
+        warm_start(controller, cfg.init_from)
+    # no cap: a learner is done after at most max_trials trials of fewer than balance_steps each
+    max_steps = p.max_trials * p.balance_steps if p.max_s is None else int(round(p.max_s / plant.tau))
+    compiled = use_compile(cfg, cfg.learners * p.balance_steps)
+    trainer = build_trainer(cfg, plant, controller, compile=compiled)
+    flag: dict = {}
+    trainer.warm_up(True)
+    t0 = time.perf_counter()
+    with _stop_on_signals(flag):
+        result = run_trials(trainer, balance_steps=p.balance_steps, max_trials=p.max_trials,
+                            max_steps=max_steps, chunk=CHUNK, stop=lambda: "signum" in flag)  # fmt: skip
+    learn_wall = time.perf_counter() - t0
+    save_checkpoint(
+        out_dir / "checkpoints" / "last.pt",
+        {
+            "config": to_dict(cfg),
+            "trainer": trainer.state_dict(),
+            "controller": trainer.write_back().state_dict(),
+            "models": describe(controller),
+            "step": trainer.step_count,
+            "trajectory": trainer.x[:1].cpu(),
+            "learn_wall_s": learn_wall,
+            "compiled": trainer.compiled,
+        },
+    )
+    if "signum" in flag:
+        raise Interrupted(flag["signum"])
+    metrics = {
+        **result.summary(),
+        "protocol": "trials",
+        "balance_steps": p.balance_steps,
+        "max_trials": p.max_trials,
+        "failures_mean": float(trainer.failures.double().mean()),
+        "learn_steps": trainer.step_count,
+        "wall_s": time.perf_counter() - t_start,
+        "compile_s": trainer.compile_s,
+        "learn_wall_s": learn_wall,
+        "learner_steps_per_s": cfg.learners * trainer.step_count / learn_wall if learn_wall > 0 else 0.0,
+        "compiled": trainer.compiled,
+        "diverged": int(trainer.diverged.sum()),
+        "seed": cfg.seed,
+    }
+    (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if cfg.log.tensorboard:
+        from slvsc_torch.io.tensorboard import TensorBoardLogger
+
+        logger = TensorBoardLogger(out_dir / "tensorboard")
         logger.log_hparams(
             _flat_hparams(to_dict(cfg)),
             {f"final/{k}": _scalar(v) for k, v in metrics.items() if _scalar(v) is not None},

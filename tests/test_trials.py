@@ -1,0 +1,108 @@
+"""Si and Wang's trials protocol: a learner succeeds when one trial lasts ``balance_steps`` before
+``max_trials`` trials fail, and its trials to success count the successful trial."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from slvsc_torch.learning.trials import run_trials
+from slvsc_torch.runner import train
+from tests.conftest import small_config
+
+
+class Scripted:
+    """A stand-in for ``Trainer``: learner i fails at the sampling steps ``fail_at[i]`` (1-based)."""
+
+    def __init__(self, fail_at: list[set[int]]):
+        n = len(fail_at)
+        self.fail_at, self.t, self.calls = fail_at, 0, []
+        self.state = {
+            "failures": torch.zeros(n, dtype=torch.long),
+            "trial_steps": torch.zeros(n, dtype=torch.long),
+        }
+        self.rule = type("Rule", (), {"plant": type("Plant", (), {"tau": 0.5})()})()
+
+    def learn_steps(self, k: int):
+        self.calls.append(k)
+        for _ in range(k):
+            self.t += 1
+            failed = torch.tensor([self.t in f for f in self.fail_at])
+            self.state["failures"] = self.state["failures"] + failed.long()
+            self.state["trial_steps"] = torch.where(failed, 0, self.state["trial_steps"] + 1)
+        return None, None
+
+
+def test_trials_are_counted_by_hand():
+    # balance 5 steps, at most 3 failed trials
+    fail_at = [
+        set(),  # balances its first trial: 1 trial, done at step 5
+        {3, 7},  # trials end at 3 and 7; the third runs 8..12: 3 trials, done at 12
+        {2, 4, 6, 8},  # its third failure (step 6) uses up its trials; seen at the end of that call (8)
+        {4, 9, 14, 19},  # trials of 4 steps each, one short: out of trials at step 14
+        {5},  # fails on its fifth step, then balances 6..10: 2 trials, done at 10
+    ]
+    t = Scripted(fail_at)
+    r = run_trials(t, balance_steps=5, max_trials=3, max_steps=100, chunk=50)
+    assert r.success.tolist() == [True, True, False, False, True]
+    assert r.trials.tolist() == [1, 3, 3, 3, 2]
+    assert r.steps.tolist() == [5, 12, 8, 14, 10]
+    assert r.done.all()
+    s = r.summary()
+    assert s["success_rate"] == 3 / 5 and s["trials_mean"] == 2.0 and s["trials_median"] == 2.0
+    assert s["plant_s_mean"] == pytest.approx(0.5 * (5 + 12 + 8 + 14 + 10) / 5)
+    # no call carried an unfinished learner past 5 steps of its trial
+    assert max(t.calls) <= 5
+
+
+def test_a_step_cap_leaves_learners_unfinished_and_counted_as_failures():
+    t = Scripted([{2, 4, 6, 8, 10, 12}, set()])
+    r = run_trials(t, balance_steps=50, max_trials=100, max_steps=20, chunk=7)
+    assert r.success.tolist() == [False, False] and r.done.tolist() == [False, False]
+    assert r.trials.tolist() == [6, 0] and r.steps.tolist() == [20, 20]
+    assert r.summary()["unfinished"] == 2
+
+
+def test_bad_protocol_values_are_refused():
+    with pytest.raises(ValueError, match="balance_steps"):
+        run_trials(Scripted([set()]), balance_steps=0, max_trials=1, max_steps=1, chunk=1)
+
+
+def _trainer(n=8):
+    from slvsc_torch.build import build_controller, build_plant, build_trainer
+
+    cfg = small_config(learners=n, dtype="float64")
+    plant = build_plant(cfg)
+    return build_trainer(cfg, plant, build_controller(cfg, plant))
+
+
+def test_the_trial_length_is_the_steps_since_the_last_restart():
+    t = _trainer()
+    since = torch.zeros(8, dtype=torch.long)
+    for _ in range(300):
+        rec = t.learn_step(record=True)
+        since = torch.where(rec["failed"], 0, since + 1)
+        assert torch.equal(t.state["trial_steps"], since)
+    assert t.failures.sum() > 0 and (since > 0).any()
+
+
+def test_the_result_does_not_depend_on_how_the_calls_split_the_steps():
+    """One step per call and up to 50 per call give the same successes, trials and steps."""
+    a = run_trials(_trainer(), balance_steps=150, max_trials=4, max_steps=2000, chunk=1)
+    b = run_trials(_trainer(), balance_steps=150, max_trials=4, max_steps=2000, chunk=50)
+    for key in ("success", "trials", "done"):
+        assert torch.equal(getattr(a, key), getattr(b, key)), key
+    assert torch.equal(a.steps[a.success], b.steps[b.success])  # exact where a trial balanced
+    assert a.success.any() and a.trials.max() > 1  # both outcomes and retries are exercised
+
+
+def test_train_runs_the_trials_protocol_and_writes_its_metrics(tmp_path):
+    cfg = small_config(**{"protocol.name": "trials", "protocol.balance_steps": 100, "protocol.max_trials": 5})
+    metrics = train(cfg, tmp_path)
+    saved = json.loads((tmp_path / "metrics.json").read_text())
+    assert saved["protocol"] == "trials" and saved["n_learners"] == 4
+    for key in ("trials_mean", "trials_median", "plant_s_mean", "success_ci95"):
+        assert key in saved
+    assert metrics["learn_steps"] >= 100 and (tmp_path / "checkpoints" / "last.pt").exists()
