@@ -10,14 +10,14 @@ from pathlib import Path
 import torch
 
 from slvsc_torch.compiling import compiled_marker
-from slvsc_torch.config import Config, build_target, noise_of, to_dict
+from slvsc_torch.config import Config, build_target, noise_of, rule_settings, to_dict
 from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.errors import first_line
 from slvsc_torch.evaluation.protocol import EvalResult, evaluate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
-from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
+from slvsc_torch.learning.adhdp import ADHDP
 from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_CRITIC_INIT
@@ -47,7 +47,7 @@ def use_compile(cfg: Config, learner_steps: int) -> bool:
 # their graphs (whether a threshold or the failure cost is set, and whether exploration is on, change
 # a graph, and stay in the key)
 _VALUES = ("seed", "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "learn_s",
-           "resume", "init_from", "compile", "log", "checkpoint")  # fmt: skip
+           "resume", "init_from", "compile", "log", "checkpoint", "protocol")  # fmt: skip
 _SET_OR_NOT = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"))
 
 
@@ -115,37 +115,10 @@ def build_controller(
     return ctrl.to(device=cfg.device, dtype=dtype_of(cfg))
 
 
-def settings_of(cfg: Config, tau: float) -> ADHDPSettings:
-    """The learning rule's settings from the config (``tau``: the plant's sampling period)."""
-    return ADHDPSettings(
-        gamma=cfg.gamma,
-        lr_critic=cfg.lr_critic,
-        lr_actor=cfg.lr_actor,
-        lr_decay_steps=0 if cfg.lr_decay_s is None else max(1, int(round(cfg.lr_decay_s / tau))),
-        lr_critic_final=cfg.lr_critic_final,
-        lr_actor_final=cfg.lr_actor_final,
-        critic_cycles=cfg.critic.cycles,
-        actor_cycles=cfg.actor.cycles,
-        critic_stop=cfg.critic.stop,
-        actor_stop=cfg.actor.stop,
-        bellman=cfg.critic.bellman,
-        failure_cost=cfg.failure.cost,
-        replay=cfg.critic.replay,
-        replay_batch=cfg.critic.replay_batch,
-        actor_loss=cfg.actor.loss,
-        critic_rule=cfg.critic.rule,
-        rls_p0=cfg.critic.rls_p0,
-        rls_forget=cfg.critic.rls_forget,
-        actor_on_failure=cfg.actor.update_on_failure,
-        explore=cfg.actor.explore,
-        noise=noise_of(cfg),
-    )
-
-
 def build_trainer(
     cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController, compile: bool = False
 ) -> Trainer:
-    rule = ADHDP(controller, plant, settings_of(cfg, plant.tau), seed=cfg.seed, dtype=dtype_of(cfg))
+    rule = ADHDP(controller, plant, rule_settings(cfg), seed=cfg.seed, dtype=dtype_of(cfg))
     return Trainer(rule, compile=compile)
 
 

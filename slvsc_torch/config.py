@@ -19,7 +19,6 @@ import copy
 import dataclasses
 import importlib
 import inspect
-import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,8 +28,14 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from slvsc_torch.control.omega import GRADIENTS, OUTPUTS
-from slvsc_torch.errors import first_line
-from slvsc_torch.learning.adhdp import ACTOR_LOSSES, BELLMAN, CRITIC_RULES
+from slvsc_torch.errors import ConfigError, first_line
+from slvsc_torch.errors import at_least as _at_least
+from slvsc_torch.errors import non_negative as _non_negative
+from slvsc_torch.errors import one_of as _one_of
+from slvsc_torch.errors import positive as _positive
+from slvsc_torch.learning.adhdp import ADHDPSettings, config_path
+
+RULE = ADHDPSettings()  # the learning rule's settings at their defaults: the schema's defaults below
 
 DEVICES = ("cpu", "cuda")
 DTYPES = ("float32", "float64")
@@ -43,10 +48,6 @@ TARGETS = {
     "critic.model": "slvsc_torch.control.batched.LearnerModule",
     "actor.model": "slvsc_torch.control.batched.LearnerModule",
 }
-
-
-class ConfigError(ValueError):
-    """A config value that is not allowed; the message is one line for the user."""
 
 
 def _target(cls: str, **kwargs) -> Any:
@@ -65,14 +66,14 @@ class CriticConfig:
     # J(x, u; Wc): a LearnerModule; linear (RBF(s) x (1, u)), linear_xu, quadratic, raw (paper), mlp
     model: dict[str, Any] = _target("slvsc_torch.control.critic.LinearCritic", centers=9, span=2.5)
     init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
-    cycles: int = 1  # critic updates per sampling step ("sgd"); with `stop`, at most this many
-    stop: float | None = None  # a learner's cycles end once its E_c = e_c^2/2 < stop (Si and Wang: 0.05)
-    bellman: str = "semi_gradient"  # "semi_gradient" (target held fixed) or "residual" (both terms)
-    rule: str = "sgd"  # "sgd": Eq. (16) gradient steps; "rls": recursive least-squares TD (linear critics)
-    rls_p0: float = 1.0  # "rls": initial inverse-correlation matrix P_0 = rls_p0 I
-    rls_forget: float = 1.0  # "rls": forgetting factor in (0, 1]; 1 keeps every transition
-    replay: int = 0  # per-learner buffer of transitions already seen (0: the current one only)
-    replay_batch: int = 32  # transitions per update when replay > 0 (the current one included)
+    cycles: int = RULE.critic_cycles  # critic updates per sampling step ("sgd"); with `stop`, at most
+    stop: float | None = RULE.critic_stop  # a learner's cycles end once its E_c = e_c^2/2 < stop (Si: 0.05)
+    bellman: str = RULE.critic_bellman  # "semi_gradient" (target held fixed) or "residual" (both terms)
+    rule: str = RULE.critic_rule  # "sgd": Eq. (16) gradient steps; "rls": least-squares TD (linear critics)
+    rls_p0: float = RULE.critic_rls_p0  # "rls": initial inverse-correlation matrix P_0 = rls_p0 I
+    rls_forget: float = RULE.critic_rls_forget  # "rls": forgetting factor in (0, 1]; 1 keeps every transition
+    replay: int = RULE.critic_replay  # per-learner buffer of transitions already seen (0: the current one)
+    replay_batch: int = RULE.critic_replay_batch  # transitions per update when replay > 0 (current included)
 
 
 @dataclass
@@ -82,16 +83,17 @@ class ActorConfig:
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
     init_std: float = 0.1
-    cycles: int = 1  # action-model updates per sampling step; with `stop`, at most this many
-    stop: float | None = None  # a learner's cycles end once its E_a = J^2/2 < stop (Si and Wang: 0.005)
-    loss: str = "half_square"  # E_a = J^2 / 2 (Eq. 17) or "J"
-    explore: float = 0.05  # probability of flipping an applied force, during learning only
-    update_on_failure: bool = False  # also update the action model on the step that fails (the paper's)
+    cycles: int = RULE.actor_cycles  # action-model updates per sampling step; with `stop`, at most
+    stop: float | None = RULE.actor_stop  # a learner's cycles end once its E_a = J^2/2 < stop (Si: 0.005)
+    loss: str = RULE.actor_loss  # E_a = J^2 / 2 (Eq. 17) or "J"
+    explore: float = RULE.actor_explore  # probability of flipping an applied force, during learning only
+    update_on_failure: bool = RULE.actor_update_on_failure  # also update on the failing step (the paper's)
 
 
 @dataclass
 class FailureConfig:
-    cost: float | None = 10.0  # Bellman target of a failed step; null: no terminal (paper silent)
+    # Bellman target of a failed step; null: no terminal cost (the paper is silent)
+    cost: float | None = RULE.failure_cost
 
 
 @dataclass
@@ -108,6 +110,19 @@ class EvalConfig:
     episode_s: float = 60.0  # length of each episode, s
     settle_s: float = 10.0  # the plant's target_band is required for t >= settle_s
     half_width: list[float] | None = None  # initial states; null: the plant's init_half_width
+
+
+PROTOCOLS = ("frozen", "trials")
+
+
+@dataclass
+class ProtocolConfig:
+    # "frozen": learn for learn_s, freeze, run the eval episodes (eval.*); "trials": Si and Wang's
+    # (2001) protocol, learning online until one trial lasts balance_steps (slvsc_torch/learning/trials.py)
+    name: str = "frozen"
+    balance_steps: int = 6000  # "trials": steps one trial must last (6000 = 120 s at 0.02 s, Si's code)
+    max_trials: int = 1000  # "trials": a learner fails once this many trials have failed
+    max_s: float | None = None  # "trials": plant time after which the run stops (null: no cap)
 
 
 @dataclass
@@ -129,16 +144,17 @@ class Config:
     device: str = "cpu"  # "cpu" or "cuda"
     dtype: str = "float32"  # "float32" or "float64"
     threads: int = 1  # torch intra-op threads (see README: one per job in parallel sweeps)
-    gamma: float = 0.95  # discount factor of Eq. (6), 0 < gamma < 1 (Section 5.2: 0.95)
+    gamma: float = RULE.gamma  # discount factor of Eq. (6), 0 < gamma < 1 (Section 5.2: 0.95)
     learn_s: float = 30.0  # seconds of plant time of online learning (Section 5.2: 30 s)
     learning: bool = True  # false: weights stay at their initial values (the untrained baseline)
-    lr_critic: float = 0.03  # l_c of Eq. (16)
-    lr_actor: float = 0.03  # l_a of Eq. (18)
+    lr_critic: float = RULE.lr_critic  # l_c of Eq. (16)
+    lr_actor: float = RULE.lr_actor  # l_a of Eq. (18)
     # Si and Wang's (2001) schedule: the step sizes fall linearly from lr_critic, lr_actor to the final
     # ones over the first lr_decay_s seconds of learning, constant after; null: constant step sizes
-    lr_decay_s: float | None = None
-    lr_critic_final: float = 0.001
-    lr_actor_final: float = 0.001
+    lr_decay_s: float | None = RULE.lr_decay_s
+    lr_decay_per_trial: bool = RULE.lr_decay_per_trial  # the fall restarts at each trial's start (Si's code)
+    lr_critic_final: float = RULE.lr_critic_final
+    lr_actor_final: float = RULE.lr_actor_final
     resume: str | None = None  # checkpoint to continue from
     init_from: str | None = None  # checkpoint whose weights start this run (under this run's config)
     # torch.compile the learning and evaluation steps: "auto" (when the run is long enough to repay it),
@@ -153,6 +169,7 @@ class Config:
     failure: FailureConfig = field(default_factory=FailureConfig)
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
     log: LogConfig = field(default_factory=LogConfig)
     checkpoint: CheckpointConfig = field(default_factory=CheckpointConfig)
 
@@ -163,16 +180,9 @@ class Config:
         _one_of("device", self.device, DEVICES)
         _one_of("dtype", self.dtype, DTYPES)
         _at_least("threads", self.threads, 1)
-        if not 0.0 < self.gamma < 1.0:
-            raise ConfigError(f"gamma={self.gamma!r} is not allowed; it must satisfy 0 < gamma < 1")
         _positive("learn_s", self.learn_s)
-        _positive("lr_critic", self.lr_critic)
-        _positive("lr_actor", self.lr_actor)
-        if self.lr_decay_s is not None:
-            _positive("lr_decay_s", self.lr_decay_s)
-        _positive("lr_critic_final", self.lr_critic_final)
-        _positive("lr_actor_final", self.lr_actor_final)
         _one_of("compile", self.compile, COMPILE)
+        rule_settings(self).check()  # the learning rule's fields, each by its one range rule
         plant = build_target("plant", self.plant)
         n = plant.n_coords
         _positive("surface.c0", self.surface.c0)
@@ -183,32 +193,13 @@ class Config:
             build_target("actor.model", a.model, plant)
         for prefix, group in (("critic", c), ("actor", a)):
             _non_negative(f"{prefix}.init_std", group.init_std)
-            _at_least(f"{prefix}.cycles", group.cycles, 1)
-            if group.stop is not None:
-                _non_negative(f"{prefix}.stop", group.stop)
-        _one_of("critic.bellman", c.bellman, BELLMAN)
-        _one_of("critic.rule", c.rule, CRITIC_RULES)
         if c.rule == "rls" and not (hasattr(critic, "phi") and len(list(critic.parameters())) == 1):
             raise ConfigError(
                 f"critic.rule='rls' is not allowed with critic.model._target_={c.model['_target_']!r}; "
                 "it needs a critic linear in one weight tensor with phi() (linear, linear_xu, quadratic)"
             )
-        _positive("critic.rls_p0", c.rls_p0)
-        if not 0.0 < c.rls_forget <= 1.0:
-            raise ConfigError(f"critic.rls_forget={c.rls_forget!r} is not allowed; it must be in (0, 1]")
-        _non_negative("critic.replay", c.replay)
-        _at_least("critic.replay_batch", c.replay_batch, 1)
         _one_of("actor.output", a.output, OUTPUTS)
         _one_of("actor.gradient", a.gradient, GRADIENTS)
-        _one_of("actor.loss", a.loss, ACTOR_LOSSES)
-        if not 0.0 <= a.explore <= 1.0:
-            raise ConfigError(f"actor.explore={a.explore!r} is not allowed; it must be in [0, 1]")
-        if self.failure.cost is not None:
-            _non_negative("failure.cost", self.failure.cost)
-        try:
-            noise_of(self).check()
-        except ValueError as exc:
-            raise ConfigError(str(exc)) from None
         e = self.eval
         _at_least("eval.episodes", e.episodes, 1)
         _positive("eval.episode_s", e.episode_s)
@@ -219,8 +210,30 @@ class Config:
             )
         if e.half_width is not None:
             _per_component("eval.half_width", e.half_width, 2 * n, "state component", _non_negative)
+        p = self.protocol
+        _one_of("protocol.name", p.name, PROTOCOLS)
+        _at_least("protocol.balance_steps", p.balance_steps, 1)
+        _at_least("protocol.max_trials", p.max_trials, 1)
+        if p.max_s is not None:
+            _positive("protocol.max_s", p.max_s)
+        if p.name == "trials" and self.resume:
+            raise ConfigError("resume is not allowed with protocol.name='trials'; a trials run starts afresh")
         _at_least("log.every_steps", self.log.every_steps, 1)
         _positive("checkpoint.every_s", self.checkpoint.every_s)
+
+
+def rule_settings(cfg: Config) -> ADHDPSettings:
+    """The learning rule's settings in ``cfg``: each field read where ``config_path`` says it sits."""
+    values = {}
+    for f in dataclasses.fields(ADHDPSettings):
+        if f.name == "noise":
+            values["noise"] = noise_of(cfg)
+            continue
+        node = cfg
+        for part in config_path(f.name).split("."):
+            node = getattr(node, part)
+        values[f.name] = node
+    return ADHDPSettings(**values)
 
 
 def noise_of(cfg: Config):
@@ -430,6 +443,7 @@ _SECTIONS = {
     "failure": FailureConfig,
     "noise": NoiseConfig,
     "eval": EvalConfig,
+    "protocol": ProtocolConfig,
     "log": LogConfig,
     "checkpoint": CheckpointConfig,
 }
@@ -443,27 +457,7 @@ def to_dict(cfg: Config) -> dict:
 register_configs()
 
 
-# --- range rules ------------------------------------------------------------------------------
-def _one_of(name: str, value: Any, allowed) -> None:
-    if value not in allowed:
-        raise ConfigError(f"{name}={value!r} is not known; allowed: {sorted(allowed)}")
-
-
-def _positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ConfigError(f"{name}={value!r} is not allowed; it must be a finite number > 0")
-
-
-def _non_negative(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value >= 0):
-        raise ConfigError(f"{name}={value!r} is not allowed; it must be a finite number >= 0")
-
-
-def _at_least(name: str, value: int, low: int) -> None:
-    if value < low:
-        raise ConfigError(f"{name}={value!r} is not allowed; it must be an integer >= {low}")
-
-
+# --- range rules (the others are in slvsc_torch/errors.py) ----------------------------------------
 def _per_component(name: str, values: list, n: int, what: str, check_each) -> None:
     if len(values) != n:
         raise ConfigError(

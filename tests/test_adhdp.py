@@ -23,8 +23,14 @@ U_NEXT = [0.0, 1.0, 1.0]
 FAILED = [False, True, False]
 
 
+# the plain rule of Eq. (15)-(18): no exploration, the action model updated on every step
+PLAIN = {"actor_explore": 0.0, "actor_update_on_failure": True}
+
+
 def rule_for(ctrl, **settings) -> ADHDP:
-    st = ADHDPSettings(**{"gamma": GAMMA, "lr_critic": LC, "lr_actor": LA, "failure_cost": COST, **settings})
+    st = ADHDPSettings(
+        **{"gamma": GAMMA, "lr_critic": LC, "lr_actor": LA, "failure_cost": COST, **PLAIN, **settings}
+    )
     return ADHDP(ctrl, CartPole(), st, seed=0, dtype=torch.float64)
 
 
@@ -150,7 +156,7 @@ def test_the_mlp_step_is_the_gradient_of_the_loss_written_out():
 @pytest.mark.parametrize("bellman", ["semi_gradient", "residual"])
 def test_batched_update_equals_the_update_of_each_learner_alone(critic, actor, bellman):
     n = 5
-    settings = dict(critic_cycles=2, actor_cycles=2, bellman=bellman)
+    settings = dict(critic_cycles=2, actor_cycles=2, critic_bellman=bellman)
     batched = controller(critic, actor, n=n)
     x, u, x_next, U, failed = (t.repeat(2, *[1] * (t.dim() - 1))[:n] for t in transitions())
     rule = rule_for(batched, **settings)
@@ -182,7 +188,7 @@ def test_a_nan_in_one_learner_marks_it_diverged_and_leaves_the_others_untouched(
 def trainer(n, seed=0, **kw):
     ctrl = controller("linear", "linear", n=n, seed=seed)
     rule = ADHDP(
-        ctrl, CartPole(), ADHDPSettings(**kw), seed=seed,
+        ctrl, CartPole(), ADHDPSettings(**{"failure_cost": 20.0, **PLAIN, **kw}), seed=seed,
         dtype=torch.float64,
     )  # fmt: skip
     return Trainer(rule)
@@ -212,7 +218,7 @@ def test_a_failure_restarts_the_plant_from_the_initial_distribution_and_is_count
 
 @pytest.mark.parametrize("on_failure", [True, False])
 def test_the_action_model_learns_on_a_failing_step_only_when_asked_to(on_failure):
-    t = trainer(16, actor_on_failure=on_failure)
+    t = trainer(16, actor_update_on_failure=on_failure)
     moved_on_failure = moved_otherwise = 0
     for _ in range(300):
         before = t.state["params"]["actor"]["W"]
@@ -250,7 +256,7 @@ def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
     n, k, p0 = 3, 40, 2.0
     ctrl = controller(critic, "surface", n=n)
     w0 = ctrl.critic.W.detach().double().clone()
-    st = ADHDPSettings(critic_rule="rls", rls_p0=p0, lr_actor=0.0, gamma=0.9, failure_cost=5.0)
+    st = ADHDPSettings(critic_rule="rls", critic_rls_p0=p0, lr_actor=0.0, gamma=0.9, failure_cost=5.0)
     rule = ADHDP(ctrl, CartPole(), st, seed=0, dtype=torch.float64)
     state = rule.init_state()
     A = torch.eye(w0.shape[1], dtype=torch.float64).repeat(n, 1, 1) / p0
@@ -282,8 +288,8 @@ def test_si_and_wang_inner_cycles_stop_at_their_thresholds_with_the_decayed_step
     K, D, N, T_C, T_A, FINAL = 40, 10, 4, 0.2, 0.3, 0.001
     ctrl = linear_surface_controller()
     rule = rule_for(
-        ctrl, critic_cycles=K, actor_cycles=K, critic_stop=T_C, actor_stop=T_A, lr_decay_steps=D,
-        lr_critic_final=FINAL, lr_actor_final=FINAL, actor_on_failure=on_failure,
+        ctrl, critic_cycles=K, actor_cycles=K, critic_stop=T_C, actor_stop=T_A, lr_decay_s=D * CartPole().tau,
+        lr_critic_final=FINAL, lr_actor_final=FINAL, actor_update_on_failure=on_failure,
     )  # fmt: skip
     rule.eager = eager
     x, u, x_next, U, failed = transitions()
@@ -332,7 +338,7 @@ def test_a_zero_threshold_and_no_decay_are_the_plain_cycles_bit_for_bit():
     b = zero.update(zero.init_state(), x, u, x_next, U, failed)["params"]
     for k in ("critic", "actor"):
         assert torch.equal(a[k]["W"], b[k]["W"])
-    decayed = rule_for(ctrl, lr_decay_steps=5)
+    decayed = rule_for(ctrl, lr_decay_s=5 * CartPole().tau)
     state = decayed.init_state()
     state["step"] = torch.tensor(5)  # the decay is over: the final step sizes
     rate = decayed._rate(state["hyper"], "critic", state["step"])
@@ -342,11 +348,14 @@ def test_a_zero_threshold_and_no_decay_are_the_plain_cycles_bit_for_bit():
 
 
 def test_a_one_transition_replay_buffer_replays_the_current_transition():
-    """With ``replay=1`` the buffer holds only the transition just seen, so every replayed draw is
+    """With ``critic_replay=1`` the buffer holds only the transition just seen, so every replayed draw is
     that transition and the batch mean is the one-transition update."""
     ctrl = linear_surface_controller()
     x, u, x_next, U, failed = transitions()
-    plain, one = rule_for(ctrl, critic_cycles=2), rule_for(ctrl, critic_cycles=2, replay=1, replay_batch=3)
+    plain, one = (
+        rule_for(ctrl, critic_cycles=2),
+        rule_for(ctrl, critic_cycles=2, critic_replay=1, critic_replay_batch=3),
+    )
     a = plain.update(plain.init_state(), x, u, x_next, U, failed)["params"]
     b = one.update(one.init_state(), x, u, x_next, U, failed)["params"]
     for k in ("critic", "actor"):

@@ -47,10 +47,10 @@ def test_a_step_that_differs_only_inside_the_loop_is_not_served_another_steps_gr
     first = make_trainer("linear-surface", compile=True)
     first.warm_up()
     hits, misses = _inductor("fxgraph_cache_hit"), _inductor("fxgraph_cache_miss")
-    other = make_trainer("linear-surface", compile=True, actor_on_failure=False)
+    other = make_trainer("linear-surface", compile=True, actor_update_on_failure=False)
     other.warm_up()
     assert _inductor("fxgraph_cache_hit") == hits and _inductor("fxgraph_cache_miss") > misses
-    eager = make_trainer("linear-surface", actor_on_failure=False)
+    eager = make_trainer("linear-surface", actor_update_on_failure=False)
     for _ in range(40):
         other.learn_step(), eager.learn_step()
     assert eager.failures.sum() > 0

@@ -124,7 +124,7 @@ BAD = [
     ("surface.c0", -1.0, "surface.c0"),
     ("surface.delta", [2.0, 0.0], "surface.delta[1]"),
     ("surface.delta", [2.0], "surface.delta"),
-    ("lr_critic", 0.0, "lr_critic"),
+    ("lr_critic", -1.0, "lr_critic"),
     ("lr_actor", -0.1, "lr_actor"),
     ("learners", 0, "learners"),
     ("learn_s", 0.0, "learn_s"),

@@ -30,11 +30,11 @@ CASES = {
     "linear_xu-surface": dict(critic="linear_xu", actor="surface"),
     "quadratic-surface": dict(critic="quadratic", actor="surface"),
     "linear-greedy": dict(critic="linear", actor="greedy"),
-    "residual-cycles": dict(critic="linear", actor="surface", bellman="residual", critic_cycles=2, actor_cycles=3),  # noqa: E501
-    "replay": dict(critic="linear", actor="surface", replay=20, replay_batch=6),
-    "rls": dict(critic="linear", actor="surface", critic_rule="rls", rls_p0=2.0, rls_forget=0.99),
-    "actor-loss-J-explore": dict(critic="mlp", actor="mlp", actor_loss="J", explore=0.2),
-    "hold-on-failure-no-cost": dict(critic="linear", actor="linear", actor_on_failure=False, failure_cost=None),  # noqa: E501
+    "residual-cycles": dict(critic="linear", actor="surface", critic_bellman="residual", critic_cycles=2, actor_cycles=3),  # noqa: E501
+    "replay": dict(critic="linear", actor="surface", critic_replay=20, critic_replay_batch=6),
+    "rls": dict(critic="linear", actor="surface", critic_rule="rls", critic_rls_p0=2.0, critic_rls_forget=0.99),  # noqa: E501
+    "actor-loss-J-explore": dict(critic="mlp", actor="mlp", actor_loss="J", actor_explore=0.2),
+    "hold-on-failure-no-cost": dict(critic="linear", actor="linear", actor_update_on_failure=False, failure_cost=None),  # noqa: E501
     "tanh-output": dict(critic="linear", actor="surface", output="tanh"),
     "identity-gradient": dict(critic="linear", actor="linear", gradient="identity", lr_actor=0.3),
 }  # fmt: skip
@@ -46,7 +46,12 @@ def make_trainer(case: str, dtype=torch.float64, compile=False, seed=SEED, **set
     kw = {**CASES[case], **settings}
     critic, actor = kw.pop("critic"), kw.pop("actor")
     output, gradient = kw.pop("output", "bang_bang"), kw.pop("gradient", "tanh")
-    kw.setdefault("failure_cost", 10.0)
+    kw = {
+        "failure_cost": 10.0,
+        "actor_explore": 0.0,
+        "actor_update_on_failure": True,
+        **kw,
+    }  # the references' rule
     sizes = {"dim": 2, "state_dim": 4, "n_inputs": 1, "centers": 5, "span": 2.5, "hidden": 4}
     c = build_model(CRITICS[critic], N, **sizes)
     a = None if actor == "greedy" else build_model(ACTORS[actor], N, **sizes)
@@ -136,7 +141,7 @@ def test_the_compiled_step_runs_si_and_wangs_cycles_as_the_eager_step_ends_them(
     """The eager step ends a sampling step's cycles once every learner is below its threshold; the
     compiled graph runs them all with those learners held: the same numbers. (At these thresholds the
     eager step ends 149 of the 360 critic cycles and 5 of the 240 action cycles early.)"""
-    inner = dict(critic_cycles=6, actor_cycles=4, critic_stop=0.2, actor_stop=0.5, lr_decay_steps=30,
+    inner = dict(critic_cycles=6, actor_cycles=4, critic_stop=0.2, actor_stop=0.5, lr_decay_s=0.6,
                  lr_critic_final=0.005, lr_actor_final=0.01)  # fmt: skip
     eager, compiled = (
         make_trainer("linear-surface", **inner),

@@ -15,7 +15,8 @@ X = [[0.05, 0.1, -0.2, 0.3], [-0.02, -0.4, 0.1, 0.0], [0.08, 0.0, 0.5, -0.2]]
 
 
 def rule_for(ctrl, plant=None, dtype=torch.float64, **settings) -> ADHDP:
-    st = ADHDPSettings(**{"gamma": 0.9, "failure_cost": 10.0, **settings})
+    plain = {"actor_explore": 0.0, "actor_update_on_failure": True}  # Eq. (15)-(18) as written
+    st = ADHDPSettings(**{"gamma": 0.9, "failure_cost": 10.0, **plain, **settings})
     return ADHDP(ctrl, plant or CartPole(), st, seed=4, dtype=dtype)
 
 
@@ -75,7 +76,7 @@ def test_the_rls_rule_records_the_critic_value_and_bellman_error_before_its_upda
     """``critic_rule="rls"`` records ``J(x_n, u_n)`` and ``e_c`` (Eq. 15) with the weights the step
     starts from, as the gradient rule does; the greedy action of Eq. (14) scores with the critic."""
     ctrl = controller("linear", actor, n=3)
-    rule = rule_for(ctrl, critic_rule="rls", rls_p0=2.0)
+    rule = rule_for(ctrl, critic_rule="rls", critic_rls_p0=2.0)
     x, u, x_next, U, failed = transitions()
     out = rule.update(rule.init_state(), x, u, x_next, U, failed)
     with torch.no_grad():
@@ -92,7 +93,7 @@ def test_an_rls_learner_with_a_non_finite_update_is_marked_diverged_and_then_lef
     marked ``diverged``; a diverged learner gets no further update (weights and matrix ``P``); the other
     learners learn as if it were not there."""
     ctrl = controller("linear", actor, n=3)
-    rule = rule_for(ctrl, critic_rule="rls", rls_p0=2.0, rls_forget=0.9)
+    rule = rule_for(ctrl, critic_rule="rls", critic_rls_p0=2.0, critic_rls_forget=0.9)
     x, u, x_next, U, failed = transitions()
     state = rule.init_state()
     W0, P0 = state["params"]["critic"]["W"], state["P"]
@@ -123,7 +124,7 @@ def test_exploration_flips_each_actuator_with_its_own_random_stream():
     (learner, actuator, step) from the project's counter-based RNG (actuator ``i``: stream
     ``STREAM_EXPLORE + 16 i``), so that the actuators explore independently."""
     ctrl = random_controller("linear", "surface", n=4)  # Omega = {-10, 10} x {-20, 20}
-    rule = rule_for(ctrl, plant=TwoInputCartPole(), explore=0.4, lr_actor=0.0, lr_critic=0.0)
+    rule = rule_for(ctrl, plant=TwoInputCartPole(), actor_explore=0.4, lr_actor=0.0, lr_critic=0.0)
     state, flips = rule.init_state(), []
     ids = torch.arange(4)
     for n in range(25):
@@ -148,7 +149,7 @@ def shapes(tree):
 
 @pytest.mark.parametrize(
     "settings",
-    [{}, {"replay": 8, "replay_batch": 4}, {"critic_rule": "rls", "rls_forget": 0.9}],
+    [{}, {"critic_replay": 8, "critic_replay_batch": 4}, {"critic_rule": "rls", "critic_rls_forget": 0.9}],
     ids=["sgd", "replay", "rls"],
 )
 def test_the_state_keeps_its_shapes_and_dtypes_from_step_to_step(settings):

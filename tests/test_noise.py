@@ -41,7 +41,13 @@ def test_actuator_noise_is_a_uniform_fraction_of_the_commanded_force():
 def _rule(noise: Noise, plant=None):
     plant = plant or CartPole()
     ctrl = build_controller(small_config(learners=16, dtype="float64"), plant)
-    return ADHDP(ctrl, plant, ADHDPSettings(noise=noise, failure_cost=10.0), seed=5, dtype=F64)
+    return ADHDP(
+        ctrl,
+        plant,
+        ADHDPSettings(noise=noise, actor_explore=0.0, actor_update_on_failure=True),
+        seed=5,
+        dtype=F64,
+    )
 
 
 def test_the_learner_acts_on_the_reading_and_the_plant_steps_with_the_delivered_force():

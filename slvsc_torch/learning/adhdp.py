@@ -11,7 +11,7 @@ same path, and ``torch.compile(fullgraph=True)`` takes the whole step as one gra
 
 - critic, Eq. (15)-(16): ``e_c = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]``,
   ``W_c <- W_c - l_c dE_c/dW_c`` with ``E_c = e_c^2 / 2``. Semi-gradient by default (the target is
-  held fixed); ``bellman="residual"`` differentiates through both terms of the chained error.
+  held fixed); ``critic_bellman="residual"`` differentiates through both terms of the chained error.
 - action model, Eq. (17)-(18): ``e_a = J(x_n, u(x_n))``, ``W_a <- W_a - l_a dE_a/dW_a`` with
   ``E_a = e_a^2 / 2``, back-propagated through the critic into ``u`` and into ``W_a`` (straight-through
   the bang-bang map, see ``control/omega.py``).
@@ -23,35 +23,38 @@ A failed trial (the paper is silent; as in Si and Wang 2001) ends with the fixed
 The paper's Eq. (15) is written with the indices shifted (``e_c(n+1) = B J(n) - J(n+1)``); the
 standard temporal-difference reading above is what its Eq. (13) iteration means.
 
-Options beyond the paper (each off by default, so the default is the paper's one-sample rule):
+Options beyond the paper (off by default, except the three that docs/results.md measured into the
+default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure_cost=10``):
 
-- ``explore > 0``: during learning only, each actuator's applied force is replaced by the other
+- ``actor_explore > 0``: during learning only, each actuator's applied force is replaced by the other
   element of ``{-F_i, +F_i}`` with this probability. A deterministic bang-bang action leaves the
   critic's ``u`` dependence (Eq. 14, 18) unobserved near most states.
-- ``replay > 0``: a per-learner ring buffer of the last ``replay`` transitions already seen; every
-  critic and action cycle then applies Eq. (16)/(18) to the mean error over the current transition
-  plus ``replay_batch - 1`` transitions drawn from that buffer (targets recomputed with the current
-  weights). Si and Wang (2001) iterate many cycles per step on the same online data.
-- ``actor_on_failure=False``: the action model is not updated on the step that fails. The paper is
-  silent; updating there (the literal reading) makes the action model follow a critic whose ``u``
-  dependence at the pre-failure state was just raised for the applied force, i.e. it blames the last
-  action for a failure that was decided many steps earlier (docs/results.md measures it).
+- ``critic_replay > 0``: a per-learner ring buffer of the last ``critic_replay`` transitions already
+  seen; every critic and action cycle then applies Eq. (16)/(18) to the mean error over the current
+  transition plus ``critic_replay_batch - 1`` transitions drawn from that buffer (targets recomputed
+  with the current weights). Si and Wang (2001) iterate many cycles per step on the same online data.
+- ``actor_update_on_failure=False`` (the default): the action model is not updated on the step that
+  fails. The paper is silent; updating there (the literal reading) makes the action model follow a
+  critic whose ``u`` dependence at the pre-failure state was just raised for the applied force, i.e.
+  it blames the last action for a failure that was decided many steps earlier (docs/results.md
+  measures it).
 - ``noise``: actuator and sensor noise (``slvsc_torch/noise.py``, Si and Wang's conditions): the
   controller acts on and learns from the sensors' reading, the plant steps with the delivered force,
   failure reads the true state.
-- ``critic_stop`` / ``actor_stop`` and ``lr_decay_steps`` (Si and Wang 2001's inner cycles): the
+- ``critic_stop`` / ``actor_stop`` and ``lr_decay_s`` (Si and Wang 2001's inner cycles): the
   ``critic_cycles`` (``actor_cycles``) steps of one sampling step stop, per learner, once its error
   ``E_c = e_c^2 / 2`` (``E_a``) is below the threshold, and the step sizes fall linearly from
   ``lr_critic`` (``lr_actor``) to ``lr_critic_final`` (``lr_actor_final``) over the first
-  ``lr_decay_steps`` sampling steps, constant after. Si and Wang use thresholds 0.05 and 0.005, up
-  to 80 and 100 cycles, and rates decaying from 0.3 to 0.001; the paper is silent, and the linear
-  shape of the decay is this project's reading (docs/results.md measures the rule: it lost).
+  ``lr_decay_s`` seconds of learning (of each trial with ``lr_decay_per_trial``), constant after.
+  Si and Wang use thresholds 0.05 and 0.005, up to 80 and 100 cycles, and rates decaying from 0.3
+  to 0.001; the paper is silent, and the linear shape of the decay is this project's reading
+  (docs/results.md measures the rule on the frozen protocol: it lost).
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17).
 - ``critic_rule="rls"``: the critic weights of a critic linear in one weight tensor
   (``J = Wc . phi(x, u)``) are set by recursive least-squares temporal differences (RLS-TD, Bradtke
   and Barto 1996) instead of the gradient step of Eq. (16): after every transition ``Wc`` is the
   least-squares fixed point of the Bellman error Eq. (15) over all transitions seen (forgetting factor
-  ``rls_forget``). It is a separate rule because it is not a gradient step: it keeps a matrix
+  ``critic_rls_forget``). It is a separate rule because it is not a gradient step: it keeps a matrix
   ``P`` per learner (float64) that no autograd path produces. ``lr_critic`` (and its decay),
   ``critic_cycles`` and ``critic_stop`` are not used; the action model still learns by Eq. (17)-(18)
   through this critic.
@@ -67,6 +70,7 @@ from torch.func import grad
 from slvsc_torch import rng
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.surface import sliding_surface, utility
+from slvsc_torch.errors import ConfigError, at_least, non_negative, one_of, positive
 from slvsc_torch.noise import Noise, actuate, measure
 from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
 
@@ -76,55 +80,77 @@ CRITIC_RULES = ("sgd", "rls")
 
 # float settings, tensors of the state (None: not used)
 HYPER = (
-    "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "failure_cost", "explore",
-    "critic_stop", "actor_stop",
+    "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "failure_cost",
+    "actor_explore", "critic_stop", "actor_stop",
 )  # fmt: skip
-State = dict  # {"x", "step", "failures", "diverged", "params": {"critic", "actor"}, ...}
+State = dict  # {"x", "step", "failures", "trial_steps", "diverged", "params": {"critic", "actor"}, ...}
 
 
 @dataclass(frozen=True)
 class ADHDPSettings:
-    gamma: float = 0.95
-    lr_critic: float = 0.03
-    lr_actor: float = 0.03
-    critic_cycles: int = 1
-    actor_cycles: int = 1
-    bellman: str = "semi_gradient"
-    failure_cost: float | None = 20.0
-    replay: int = 0
-    replay_batch: int = 32
-    actor_loss: str = "half_square"
-    critic_rule: str = "sgd"
-    rls_p0: float = 1.0
-    rls_forget: float = 1.0
-    actor_on_failure: bool = True
-    explore: float = 0.0
-    critic_stop: float | None = None  # a learner's critic cycles stop once its E_c is below this
-    actor_stop: float | None = None  # a learner's action cycles stop once its E_a is below this
-    lr_decay_steps: int = 0  # step sizes fall linearly to the *_final ones over this many steps (0: no)
+    """The rule's settings, named as the config names them: ``critic_cycles`` is ``critic.cycles``,
+    ``failure_cost`` is ``failure.cost`` (``config_path``), with the config's defaults (the config's
+    schema takes its defaults from here), so that ``ADHDP(controller, plant)`` learns by the rule
+    that ``scripts/train.py`` runs. ``check`` holds the one range rule of each field."""
+
+    gamma: float = 0.95  # discount of Eq. (6), Section 5.2
+    lr_critic: float = 0.03  # l_c of Eq. (16)
+    lr_actor: float = 0.03  # l_a of Eq. (18)
+    lr_decay_s: float | None = None  # step sizes fall linearly to the *_final ones over this time (None: no)
+    lr_decay_per_trial: bool = False  # the fall restarts at each trial's start (Si and Wang's code)
     lr_critic_final: float = 0.001
     lr_actor_final: float = 0.001
+    critic_cycles: int = 1  # critic updates per sampling step; with critic_stop, at most this many
+    critic_stop: float | None = None  # a learner's critic cycles stop once its E_c is below this
+    critic_bellman: str = "semi_gradient"  # the target held fixed, or "residual" (both terms)
+    critic_rule: str = "sgd"  # Eq. (16) gradient steps, or "rls" (least-squares TD, linear critics)
+    critic_rls_p0: float = 1.0
+    critic_rls_forget: float = 1.0
+    critic_replay: int = 0
+    critic_replay_batch: int = 32
+    actor_cycles: int = 1
+    actor_stop: float | None = None  # a learner's action cycles stop once its E_a is below this
+    actor_loss: str = "half_square"
+    actor_explore: float = 0.05  # probability of flipping an applied force, while learning
+    actor_update_on_failure: bool = False  # also update the action model on the step that fails
+    failure_cost: float | None = 10.0  # Bellman target of a failed step; None: bootstrap (paper silent)
     noise: Noise = Noise()  # actuator and sensor noise (slvsc_torch/noise.py); none by default
 
     def check(self) -> None:
-        self.noise.check()
-        if self.bellman not in BELLMAN:
-            raise ValueError(f"bellman={self.bellman!r} is not known; allowed: {list(BELLMAN)}")
-        if self.actor_loss not in ACTOR_LOSSES:
-            raise ValueError(f"actor_loss={self.actor_loss!r} is not known; allowed: {list(ACTOR_LOSSES)}")
-        if self.critic_rule not in CRITIC_RULES:
-            raise ValueError(f"critic_rule={self.critic_rule!r} is not known; allowed: {list(CRITIC_RULES)}")
-        if self.replay < 0 or self.replay_batch < 1:
-            raise ValueError("replay must be >= 0 and replay_batch >= 1")
-        if not (self.rls_p0 > 0 and 0 < self.rls_forget <= 1):
-            raise ValueError("rls_p0 must be > 0 and rls_forget in (0, 1]")
-        if not 0.0 <= self.explore <= 1.0:
-            raise ValueError(f"explore={self.explore!r} is not allowed; it must be in [0, 1]")
-        for name in ("critic_stop", "actor_stop"):
-            if getattr(self, name) is not None and not getattr(self, name) >= 0.0:
-                raise ValueError(f"{name}={getattr(self, name)!r} is not allowed; it must be >= 0 or None")
-        if self.lr_decay_steps < 0 or not (self.lr_critic_final > 0 and self.lr_actor_final > 0):
-            raise ValueError("lr_decay_steps must be >= 0 and lr_critic_final, lr_actor_final > 0")
+        p = config_path
+        if not 0.0 < self.gamma < 1.0:
+            raise ConfigError(f"gamma={self.gamma!r} is not allowed; it must satisfy 0 < gamma < 1")
+        for name in ("lr_critic", "lr_actor"):  # 0 holds that model's weights where they are
+            non_negative(name, getattr(self, name))
+        for name in ("lr_critic_final", "lr_actor_final", "critic_rls_p0"):
+            positive(p(name), getattr(self, name))
+        if self.lr_decay_s is not None:
+            positive("lr_decay_s", self.lr_decay_s)
+        for name in ("critic_cycles", "actor_cycles", "critic_replay_batch"):
+            at_least(p(name), getattr(self, name), 1)
+        for name in ("critic_stop", "actor_stop", "failure_cost"):
+            if getattr(self, name) is not None:
+                non_negative(p(name), getattr(self, name))
+        non_negative(p("critic_replay"), self.critic_replay)
+        one_of(p("critic_bellman"), self.critic_bellman, BELLMAN)
+        one_of(p("critic_rule"), self.critic_rule, CRITIC_RULES)
+        one_of(p("actor_loss"), self.actor_loss, ACTOR_LOSSES)
+        if not 0.0 < self.critic_rls_forget <= 1.0:
+            raise ConfigError(
+                f"critic.rls_forget={self.critic_rls_forget!r} is not allowed; it must be in (0, 1]"
+            )
+        if not 0.0 <= self.actor_explore <= 1.0:
+            raise ConfigError(f"actor.explore={self.actor_explore!r} is not allowed; it must be in [0, 1]")
+        try:
+            self.noise.check()
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+
+
+def config_path(name: str) -> str:
+    """Where setting ``name`` sits in the config: ``critic_cycles`` is ``critic.cycles``."""
+    head, _, rest = name.partition("_")
+    return f"{head}.{rest}" if head in ("critic", "actor", "failure") else name
 
 
 def transition_cost(
@@ -153,9 +179,9 @@ class ADHDP:
         self,
         controller: SelfLearningController,
         plant: EulerLagrangePlant,
-        settings: ADHDPSettings,
+        settings: ADHDPSettings = ADHDPSettings(),
         *,
-        seed: int,
+        seed: int = 0,
         dtype: torch.dtype = torch.float32,
     ) -> None:
         settings.check()
@@ -165,6 +191,10 @@ class ADHDP:
                 raise ValueError("critic_rule='rls' needs a critic linear in one weight tensor with phi()")
         self.controller, self.plant, self.settings = controller, plant, settings
         self.seed, self.dtype = int(seed), dtype
+        # the step sizes' fall, in sampling steps (0: constant step sizes)
+        self.decay_steps = (
+            0 if settings.lr_decay_s is None else max(1, int(round(settings.lr_decay_s / plant.tau)))
+        )
         self.device = controller.delta.device
         self.init_half_width = [float(w) for w in plant.init_half_width]  # the plant's spec
         self.limits = plant.failure_limits_tensor(torch.zeros((), dtype=dtype, device=self.device))
@@ -183,7 +213,7 @@ class ADHDP:
         # the float settings are tensors too (float64, cast where used, so that their values are the
         # Python numbers'): a sweep over gamma or the step sizes runs one compiled graph
         hyper = {k: getattr(st, k) for k in HYPER if getattr(st, k) is not None}
-        if st.lr_decay_steps == 0:  # constant step sizes: the final ones are not used
+        if self.decay_steps == 0:  # constant step sizes: the final ones are not used
             hyper.pop("lr_critic_final"), hyper.pop("lr_actor_final")
         hyper.update(st.noise.active)  # the noise levels switched on, e.g. "sensor_uniform"
         state = {
@@ -192,19 +222,20 @@ class ADHDP:
             "x": self.fresh_states(seed, zero),
             "step": zero,
             "failures": torch.zeros(n, dtype=torch.long, device=self.device),
+            "trial_steps": torch.zeros(n, dtype=torch.long, device=self.device),
             "diverged": torch.zeros(n, dtype=torch.bool, device=self.device),
             "params": {
                 k: {n_: p.clone() for n_, p in v.items()}
                 for k, v in self.controller.parameters_dict().items()
             },
         }
-        if st.replay > 0:
+        if st.critic_replay > 0:
             state["writes"] = zero
             state["buffer"] = self._empty_buffer(state["x"])
         if st.critic_rule == "rls":
             f = self._phi(state["x"], self.controller.act(state["x"]))
             eye = torch.eye(f.shape[-1], dtype=torch.float64, device=self.device)
-            state["P"] = (st.rls_p0 * eye).repeat(n, 1, 1)
+            state["P"] = (st.critic_rls_p0 * eye).repeat(n, 1, 1)
         return state
 
     def fresh_states(self, seed: torch.Tensor, counter: torch.Tensor) -> torch.Tensor:
@@ -215,7 +246,7 @@ class ADHDP:
         )  # fmt: skip
 
     def _empty_buffer(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
-        n, cap, m = x.shape[0], self.settings.replay, self.controller.n_inputs
+        n, cap, m = x.shape[0], self.settings.critic_replay, self.controller.n_inputs
         z = lambda *shape, dtype=self.dtype: torch.zeros(n, cap, *shape, dtype=dtype, device=x.device)  # noqa: E731
         return {
             "x": z(x.shape[-1]),
@@ -240,8 +271,8 @@ class ADHDP:
         # restart) reads the true state
         y = measure(x, level, seed, self.learner_ids, step.expand_as(self.learner_ids)) if level else x
         u = ctrl.act(y, params)
-        if st.explore > 0.0:
-            explore = state["hyper"]["explore"].to(u.dtype)
+        if st.actor_explore > 0.0:
+            explore = state["hyper"]["actor_explore"].to(u.dtype)
             u = torch.where(self._explore_draw(seed, step, u) < explore, -u, u)
         force = actuate(u, level, seed, self.learner_ids, step.expand_as(self.learner_ids)) if level else u
         x_next = self.plant.step(x, force)
@@ -262,6 +293,8 @@ class ADHDP:
                 stats = {"J": ctrl.J(y, u, params), "e_c": zeros, "e_a": zeros}
         new["step"] = step + 1
         new["failures"] = state["failures"] + failed.long()
+        # the length of the trial under way: steps since the learner's last (re)start
+        new["trial_steps"] = torch.where(failed, 0, state["trial_steps"] + 1)
         if self.eager and not bool(failed.any()):
             new["x"] = x_next
         else:
@@ -282,7 +315,7 @@ class ADHDP:
         ctrl, st = self.controller, self.settings
         out: dict = {}
         writes = None
-        if st.replay > 0:
+        if st.critic_replay > 0:
             out["buffer"] = self._remember(state["buffer"], state["writes"], x, u, x_next, U_next, failed)
             writes = out["writes"] = state["writes"] + 1
         buffer = out.get("buffer")
@@ -293,7 +326,7 @@ class ADHDP:
                 h, pc, pa, state["P"], diverged, x, u, x_next, U_next, failed
             )
         else:
-            lr = self._rate(h, "critic", state["step"])
+            lr = self._rate(h, "critic", self._clock(state))
             for cycle in range(st.critic_cycles):
                 batch = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
                 grads, (J, e_c) = grad(self._critic_loss, has_aux=True)(pc, pa, h, *batch)
@@ -304,13 +337,13 @@ class ADHDP:
             J, e_c = J[:, 0], e_c[:, 0]
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
-            lr = self._rate(h, "actor", state["step"])
+            lr = self._rate(h, "actor", self._clock(state))
             for cycle in range(st.actor_cycles):
                 bx = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)
                 bx = bx[0]
                 grads, J_a = grad(self._actor_loss, has_aux=True)(pa, pc, bx)
                 e_a = J_a[:, 0]
-                hold = None if st.actor_on_failure else failed
+                hold = None if st.actor_update_on_failure else failed
                 done = self._below(h, "actor_stop", J_a)
                 if done is not None:
                     hold = done if hold is None else hold | done
@@ -324,13 +357,18 @@ class ADHDP:
 
     def _rate(self, h, model: str, step: torch.Tensor) -> torch.Tensor:
         """The step size of sampling step ``step``: ``lr_<model>``, or its linear fall to
-        ``lr_<model>_final`` over the first ``lr_decay_steps`` steps (Si and Wang's schedule)."""
+        ``lr_<model>_final`` over the first ``decay_steps`` (``lr_decay_s``; Si and Wang's schedule); with
+        ``lr_decay_per_trial`` ``step`` is each learner's step within its trial, shape ``(N,)``."""
         lr = h[f"lr_{model}"]
-        if self.settings.lr_decay_steps == 0:
+        if self.decay_steps == 0:
             return lr
-        left = torch.clamp(1.0 - step.double() / self.settings.lr_decay_steps, min=0.0)
+        left = torch.clamp(1.0 - step.double() / self.decay_steps, min=0.0)
         final = h[f"lr_{model}_final"]
         return final + (lr - final) * left
+
+    def _clock(self, state: State) -> torch.Tensor:
+        """What the step sizes' schedule counts: the run's steps, or each learner's trial's."""
+        return state["trial_steps"] if self.settings.lr_decay_per_trial else state["step"]
 
     @staticmethod
     def _below(h, name: str, err: torch.Tensor) -> torch.Tensor | None:
@@ -351,7 +389,7 @@ class ADHDP:
 
     def _critic_loss(self, pc, pa, h, x, u, x_next, U_next, failed):
         """``sum over learners of mean_batch e_c^2 / 2`` (Eq. 15); aux: ``J`` and ``e_c``."""
-        if self.settings.bellman == "residual":
+        if self.settings.critic_bellman == "residual":
             target = self._target(h, pc, pa, x_next, U_next, failed)
         else:
             held = {k: v.detach() for k, v in pc.items()}
@@ -373,7 +411,9 @@ class ADHDP:
         weights, and a learner whose new weights are not finite keeps its old ones and is marked."""
         dtype = next(iter(params.values())).dtype
         keep, lr = (~diverged).to(dtype), lr.to(dtype)
-        new = {k: p - lr * grads[k] * _per_learner(keep, p) for k, p in params.items()}
+        # one step size for all, or one per learner (a schedule per trial)
+        rate = (lambda p: lr) if lr.dim() == 0 else (lambda p: _per_learner(lr, p))  # noqa: E731
+        new = {k: p - rate(p) * grads[k] * _per_learner(keep, p) for k, p in params.items()}
         finite = torch.stack([w.reshape(w.shape[0], -1).isfinite().all(1) for w in new.values()]).all(0)
         if hold is not None:
             finite = finite | hold
@@ -384,7 +424,7 @@ class ADHDP:
     # --- replay ---------------------------------------------------------------------------------
     def _remember(self, buffer, writes, x, u, x_next, U_next, failed):
         """The ring buffer with the current transition (one per learner) written at ``writes % cap``."""
-        cap = self.settings.replay
+        cap = self.settings.critic_replay
         hit = torch.arange(cap, device=x.device) == writes % cap
         item = {"x": x, "u": u, "x_next": x_next, "U_next": U_next, "failed": failed}
         return {
@@ -395,10 +435,10 @@ class ADHDP:
     def _batch(self, seed, buffer, writes, x, u, x_next, U_next, failed, cycle: int):
         """The current transition plus ``replay_batch - 1`` replayed ones, shape ``(N, B, ...)``."""
         cur = (x.unsqueeze(1), u.unsqueeze(1), x_next.unsqueeze(1), U_next.unsqueeze(1), failed.unsqueeze(1))
-        if self.settings.replay == 0 or self.settings.replay_batch == 1:
+        if self.settings.critic_replay == 0 or self.settings.critic_replay_batch == 1:
             return cur
-        n, b = x.shape[0], self.settings.replay_batch - 1
-        filled = torch.clamp(writes, max=self.settings.replay)
+        n, b = x.shape[0], self.settings.critic_replay_batch - 1
+        filled = torch.clamp(writes, max=self.settings.critic_replay)
         counter = (writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
         draw = rng.uniform(seed, self.learner_ids.view(n, 1), counter, rng.STREAM_REPLAY, torch.float64)
         idx = torch.minimum((draw * filled).long(), filled - 1)
@@ -427,14 +467,14 @@ class ADHDP:
         d = f - h["gamma"] * fn
         Pf = torch.bmm(P, f.unsqueeze(-1)).squeeze(-1)
         dP = torch.bmm(d.unsqueeze(1), P).squeeze(1)
-        k = Pf / (st.rls_forget + (d * Pf).sum(-1, keepdim=True))
+        k = Pf / (st.critic_rls_forget + (d * Pf).sum(-1, keepdim=True))
         e_c = (d * w).sum(-1) - r  # = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]
         w_new = w - k * e_c.unsqueeze(-1)
         ok = ~diverged & w_new.isfinite().all(-1) & k.isfinite().all(-1)
         k_ok = torch.where(ok.unsqueeze(-1), k, torch.zeros_like(k))
         P = torch.baddbmm(P, k_ok.unsqueeze(-1), dP.unsqueeze(1), alpha=-1.0)
-        if st.rls_forget != 1.0:
-            P = P / torch.where(ok, st.rls_forget, 1.0).to(k.dtype).view(-1, 1, 1)
+        if st.critic_rls_forget != 1.0:
+            P = P / torch.where(ok, st.critic_rls_forget, 1.0).to(k.dtype).view(-1, 1, 1)
         W = torch.where(ok.unsqueeze(-1), w_new, w).to(W.dtype)
         J = (f * w).sum(-1)
         return {name: W}, P, diverged | ~ok, J.to(W.dtype), e_c.to(W.dtype)
