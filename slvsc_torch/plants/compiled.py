@@ -8,7 +8,7 @@ count, and for each new batch shape when ``dynamic=False``.
 On CPU the state ``(..., 4)`` is read column by column (stride 4), and inductor's tiling heuristic
 then refuses to vectorize the loop (scalar ``std::sin``); ``vectorize_strided=True`` turns that
 heuristic off (``cpp.enable_tiling_heuristics=False``), which lets inductor emit gathered SIMD loads and
-makes large batches about twice as fast (``scripts/bench_plant.py``). It has no effect on CUDA.
+makes large batches about twice as fast (``scripts/bench/bench_plant.py``). It has no effect on CUDA.
 """
 
 from __future__ import annotations
