@@ -106,8 +106,8 @@ def _cell(m: dict) -> str:
 
 def _line(row: dict) -> str:
     m = row["metrics"]
-    return (f"{row['method']:>9} | {row['condition']:<25} | {_cell(m)} | median {m['trials_median']} "
-            f"| max {m['trials_max']} | plant {m['plant_s_mean']:.0f} s | {row['wall_s']:.0f} s wall")  # fmt: skip
+    tail = f"max {m['trials_max']} | plant {m['plant_s_mean']:.0f} s | {row['wall_s']:.0f} s wall"
+    return f"{row['method']:>9} | {row['condition']:<25} | {_cell(m)} | median {m['trials_median']} | {tail}"
 
 
 def _table(rows: list[dict], args) -> str:

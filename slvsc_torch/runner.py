@@ -28,12 +28,12 @@ from slvsc_torch.build import (
     use_compile,
     warm_in_background,
 )
-from slvsc_torch.config import Config, ConfigError, to_dict
+from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
+from slvsc_torch.config import Config, ConfigError, noise_of, to_dict
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.errors import first_line
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.learning.trainer import CHUNK
-from slvsc_torch.plants.base import out_of_bounds
 
 # Fields that may differ between a checkpoint and the run that continues or evaluates it.
 RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "compile")
@@ -145,7 +145,8 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if cfg.init_from and not cfg.resume:
         warm_start(controller, cfg.init_from)
     n_steps = int(round(cfg.learn_s / plant.tau))
-    data = load_checkpoint(cfg.resume, map_location=cfg.device) if cfg.resume else None
+    resume = cfg.resume or ""  # "": a fresh run
+    data = load_checkpoint(resume, map_location=cfg.device) if resume else None
     compiled = use_compile(cfg, cfg.learners * n_steps)
     if data is not None and cfg.compile == "auto" and "compiled" in data:
         compiled = bool(data["compiled"])  # a resumed run steps as the run it continues did: its bits
@@ -157,7 +158,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     trajectory = torch.zeros(n_steps + 1, learner.x.shape[-1], dtype=dtype, device=cfg.device)
     wall_before = 0.0
     if data is not None:
-        check_compatible(data["config"], to_dict(cfg), cfg.resume)
+        check_compatible(data["config"], to_dict(cfg), resume)
         try:
             learner.load_state_dict(data["trainer"])
         except (RuntimeError, KeyError) as exc:
@@ -211,7 +212,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             rows, stats = learner.learn_steps(k, learn=cfg.learning)
             trajectory[step + 1 : step + 1 + k] = rows
             step += k
-            if logger is not None and (step - 1) % cfg.log.every_steps == 0:
+            if logger is not None and stats is not None and (step - 1) % cfg.log.every_steps == 0:
                 logger.log_step(step, stats, learner.failures, plant.state_names)
             if step % ckpt_every == 0 and step < n_steps:
                 checkpoint(wall_before + time.perf_counter() - t0)
@@ -226,7 +227,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
 
     learn_steps = learner.step_count
-    run_steps = learn_steps - int(data["step"]) if cfg.resume else learn_steps
+    run_steps = learn_steps - int(data["step"]) if data is not None else learn_steps
     loop_wall = learn_wall - wall_before
     metrics = {
         **result.summary(),
@@ -345,16 +346,20 @@ def _flat_hparams(d: dict, prefix: str = "") -> dict:
 @torch.no_grad()
 def _figure_trajectory(cfg, plant, controller, learning_traj):
     """Figure 2: learner 0's states while learning, then frozen from where learning ended, until the
-    frozen run ends or crosses a failure limit (the state that crosses it is the last drawn)."""
+    frozen run ends or crosses a failure limit (the state that crosses it is the last drawn); under
+    noise, as the evaluation reads and actuates."""
     frozen = FrozenController(controller.select(0))
     x = learning_traj[-1]
     limits = plant.failure_limits_tensor(x)
     steps = int(round(cfg.eval.episode_s / plant.tau))
+    level, seed, learner = noise_of(cfg).active, torch.tensor(cfg.seed), torch.tensor(0)
     out = [learning_traj]
-    for _ in range(steps):
-        x = plant.step(x, frozen(x))
+    for k in range(steps):  # with noise, the evaluation's draws (learner 0, episode 0)
+        draw = NoiseDraw(level, seed, learner, torch.tensor(k * cfg.eval.episodes), "eval")
+        t = closed_loop_step(plant, frozen, x, limits, draw)
+        x = t.x_next
         out.append(x.unsqueeze(0))
-        if bool(out_of_bounds(x, limits)):
+        if bool(t.failed):
             break
     return torch.cat(out)
 

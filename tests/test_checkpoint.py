@@ -74,7 +74,7 @@ class FrozenLearners:
     """The protocol's controller interface over one ``FrozenController`` per learner, called one by one."""
 
     def __init__(self, frozen: list, delta: torch.Tensor) -> None:
-        self.frozen, self.delta, self.n_learners = frozen, delta, len(frozen)
+        self.frozen, self.device, self.n_learners = frozen, delta.device, len(frozen)
 
     def act(self, x: torch.Tensor) -> torch.Tensor:  # (N, E, 2n) -> (N, E, 1)
         return torch.stack([f(xi) for f, xi in zip(self.frozen, x, strict=True)])

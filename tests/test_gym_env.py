@@ -259,6 +259,7 @@ def test_register_gives_every_plants_entry_an_id(monkeypatch):
         "acrobot": "slvsc_torch/Acrobot-v0",
         "cartpole": ENV_ID,
         "pendulum": "slvsc_torch/Pendulum-v0",
+        "triple_link_cartpole": "slvsc_torch/TripleLinkCartPole-v0",
         "two_link_arm": "slvsc_torch/TwoLinkArm-v0",
     }
     assert env_id(CartPole) == ENV_ID

@@ -96,7 +96,7 @@ class _Zero:
     """A controller that applies no torque whatever it reads."""
 
     n_learners = 8
-    delta = torch.zeros(1)
+    device = torch.device("cpu")  # the three members of slvsc_torch.control.Controller
 
     def act(self, x):
         return torch.zeros(*x.shape[:-1], 1, dtype=x.dtype)

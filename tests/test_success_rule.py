@@ -28,7 +28,7 @@ class StubController:
     """Applies no force; only its device, its learner count and ``act`` are read by the protocol."""
 
     def __init__(self, n_learners: int) -> None:
-        self.delta = torch.zeros(2)
+        self.device = torch.device("cpu")
         self.n_learners = n_learners
 
     def act(self, x: torch.Tensor) -> torch.Tensor:

@@ -58,9 +58,10 @@ import torch
 from common import machine_line, machine_notes
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, dtype_of, use_compile
+from slvsc_torch.closed_loop import closed_loop_step
 from slvsc_torch.config import ConfigError, compose_data, validate
 from slvsc_torch.control.controller import FrozenController
-from slvsc_torch.plants.cartpole import THETA_LIMIT, Y_LIMIT, CartPole
+from slvsc_torch.plants.cartpole import CartPole
 from slvsc_torch.rng import STREAM_EVAL, random_states
 
 METHODS = ("slvsc", "ppo", "dqn")
@@ -129,16 +130,17 @@ class HoldTest:
         ids = torch.tensor([seed_index])
         self.starts = rng_states(ids, torch.arange(episodes))
         self.steps = int(round(episode_s / self.plant.tau))
-        self.limits = torch.tensor([THETA_LIMIT, Y_LIMIT], dtype=torch.float64)
+        self.limits = plant.failure_limits_tensor(self.starts)  # the adapter's: 12 deg, 2.4 m
 
     @torch.no_grad()
     def __call__(self, act) -> bool:
         """``act``: states ``(E, 4)`` float64 -> forces ``(E, 1)`` in newtons."""
         x = self.starts.clone()
         for _ in range(self.steps):
-            x = self.plant.step(x, act(x))
-            if bool(((x[:, :2].abs() > self.limits).any(-1) | ~x.isfinite().all(-1)).any()):
+            t = closed_loop_step(self.plant, act, x, self.limits)
+            if bool(t.failed.any()):
                 return False
+            x = t.x_next
         return True
 
 

@@ -28,10 +28,11 @@ from __future__ import annotations
 
 import torch
 
+from slvsc_torch.closed_loop import closed_loop_step
 from slvsc_torch.control.actor import SurfaceActor
 from slvsc_torch.control.omega import OutputMap
 from slvsc_torch.control.surface import sliding_surface
-from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
+from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_INIT, random_states
 
 
@@ -76,6 +77,7 @@ class BPTTController:
         if len(delta) != n or not all(d > 0 for d in delta):
             raise ValueError(f"delta={delta!r} is not allowed; it needs {n} numbers > 0 (one per coordinate)")
         self.plant, self.c0, self.n_learners = plant, float(c0), int(n_learners)
+        self.device = torch.device("cpu")  # slvsc_torch.control.Controller: where its states live
         self.delta = torch.tensor(delta, dtype=torch.float32)
         self.output_map = OutputMap(list(plant.input_limits))
         self.actor = SurfaceActor(self.n_learners, dim=n, n_inputs=m)
@@ -96,8 +98,8 @@ class BPTTController:
         alive = torch.ones(x.shape[:-1], dtype=torch.bool, device=x.device)
         cost = torch.zeros(x.shape[:-1], dtype=x.dtype, device=x.device)
         for t in range(horizon):
-            x = self.plant.step(x, self.output_map(self.pre_action(x)))
-            alive = alive & ~out_of_bounds(x.detach(), limits)
+            step = closed_loop_step(self.plant, lambda y: self.output_map(self.pre_action(y)), x, limits)
+            x, alive = step.x_next, alive & ~step.failed
             z = sliding_surface(x, self.c0) / delta
             c = z.square().mean(-1) + self.barrier * (x / limits).pow(8).sum(-1)
             cost = cost + self.gamma**t * torch.where(alive, c, torch.full_like(c, self.failure))

@@ -72,7 +72,7 @@ class LQRController:
         self.closed_loop_radius = float(np.abs(np.linalg.eigvals(A - B @ self.K.numpy())).max())
         self.limits = torch.tensor(plant.input_limits, dtype=torch.float64)
         self.output, self.n_learners = output, int(n_learners)
-        self.delta = torch.zeros(1)  # the protocol reads the device from here
+        self.device = torch.device("cpu")  # slvsc_torch.control.Controller: where its states live
 
     @torch.no_grad()
     def act(self, x: torch.Tensor) -> torch.Tensor:

@@ -90,7 +90,7 @@ class SMCController:
         self.boundary = torch.tensor(boundary, dtype=torch.float64)
         self.limits = torch.tensor(plant.input_limits, dtype=torch.float64)
         self.n_learners = int(n_learners)
-        self.delta = torch.zeros(1)  # the protocol reads the device from here
+        self.device = torch.device("cpu")  # slvsc_torch.control.Controller: where its states live
         try:
             self._f_g(torch.zeros(2 * n, dtype=torch.float64))
         except NotImplementedError as exc:

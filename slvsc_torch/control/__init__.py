@@ -1,7 +1,7 @@
 """The controller of Sections 3-4: sliding surface, utility, critic, action model, output map."""
 
 from slvsc_torch.control.actor import ACTORS
-from slvsc_torch.control.controller import FrozenController, SelfLearningController
+from slvsc_torch.control.controller import Controller, FrozenController, SelfLearningController
 from slvsc_torch.control.critic import CRITICS
 from slvsc_torch.control.omega import OutputMap
 from slvsc_torch.control.surface import discounted_cost, sliding_surface, utility
@@ -9,6 +9,7 @@ from slvsc_torch.control.surface import discounted_cost, sliding_surface, utilit
 __all__ = [
     "ACTORS",
     "CRITICS",
+    "Controller",
     "FrozenController",
     "OutputMap",
     "SelfLearningController",

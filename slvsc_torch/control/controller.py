@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Protocol, runtime_checkable
+
 import torch
 from torch import nn
 from torch.func import functional_call
@@ -9,6 +11,22 @@ from torch.func import functional_call
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.omega import OutputMap
 from slvsc_torch.control.surface import sliding_surface
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """What the evaluation protocol needs of a controller: ``n_learners`` copies, the ``device`` their
+    states live on, and ``act``: states ``(N, *batch, 2n)`` -> commands ``(N, *batch, m)`` in the
+    plant's units. The self-learning controller and the model-based baselines (LQR, SMC, BPTT) are
+    ones; so is any object with these three members."""
+
+    @property
+    def n_learners(self) -> int: ...
+
+    @property
+    def device(self) -> torch.device: ...
+
+    def act(self, x: torch.Tensor) -> torch.Tensor: ...
 
 
 class SelfLearningController(nn.Module):
@@ -51,6 +69,10 @@ class SelfLearningController(nn.Module):
     @property
     def n_inputs(self) -> int:
         return self.output_map.n_inputs
+
+    @property
+    def device(self) -> torch.device:
+        return self.delta.device
 
     def parameters_dict(self) -> dict[str, dict[str, torch.Tensor]]:
         """The weights as plain tensors, ``{"critic": {...}, "actor": {...}}`` (no autograd leaves)."""

@@ -14,10 +14,11 @@ from dataclasses import dataclass
 import torch
 from torch._higher_order_ops import while_loop
 
+from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
 from slvsc_torch.compiling import compile_step
-from slvsc_torch.control.controller import SelfLearningController
+from slvsc_torch.control.controller import Controller
 from slvsc_torch.evaluation.metrics import wilson_interval
-from slvsc_torch.noise import Noise, actuate, measure
+from slvsc_torch.noise import Noise
 from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
 from slvsc_torch.rng import STREAM_EVAL, random_states
 
@@ -47,7 +48,7 @@ class EvalResult:
 
 @torch.no_grad()
 def evaluate(
-    controller: SelfLearningController,
+    controller: Controller,
     plant: EulerLagrangePlant,
     *,
     episodes: int,
@@ -69,7 +70,7 @@ def evaluate(
     controllers act on the sensors' reading and the plant steps with the actuators' force
     (``slvsc_torch/noise.py``); failure and the success rule read the true state.
     """
-    device = controller.delta.device
+    device = controller.device
     n = controller.n_learners
     half_width = plant.init_half_width if init_half_width is None else init_half_width
     ids = torch.arange(n, device=device).view(n, 1)
@@ -93,14 +94,11 @@ def evaluate(
     settle_t = torch.tensor(settle, device=device)
 
     def step(x, failed, max_abs, k, settle, level):
-        if level:  # one draw per (learner, episode, step, component)
-            count = k * episodes + episode
-            force = actuate(controller.act(measure(x, level, seed_t, learner, count, "eval")),
-                            level, seed_t, learner, count, "eval")  # fmt: skip
-        else:
-            force = controller.act(x)
-        x_next = plant.step(x, force)
-        newly = out_of_bounds(x_next, limits) & ~failed
+        # one noise draw per (learner, episode, step, component)
+        draw = NoiseDraw(level, seed_t, learner, k * episodes + episode, "eval") if level else None
+        t = closed_loop_step(plant, controller.act, x, limits, draw)
+        x_next = t.x_next
+        newly = t.failed & ~failed
         failed = failed | newly
         # a failed episode stops where it failed; its |q| stays in the record
         x = torch.where((failed & ~newly).unsqueeze(-1), x, x_next)

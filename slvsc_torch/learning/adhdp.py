@@ -68,11 +68,12 @@ import torch
 from torch.func import grad
 
 from slvsc_torch import rng
+from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.surface import sliding_surface, utility
 from slvsc_torch.errors import ConfigError, at_least, non_negative, one_of, positive
-from slvsc_torch.noise import Noise, actuate, measure
-from slvsc_torch.plants.base import EulerLagrangePlant, out_of_bounds
+from slvsc_torch.noise import Noise, measure
+from slvsc_torch.plants.base import EulerLagrangePlant
 
 BELLMAN = ("semi_gradient", "residual")
 ACTOR_LOSSES = ("half_square", "J")
@@ -195,7 +196,7 @@ class ADHDP:
         self.decay_steps = (
             0 if settings.lr_decay_s is None else max(1, int(round(settings.lr_decay_s / plant.tau)))
         )
-        self.device = controller.delta.device
+        self.device = controller.device
         self.init_half_width = [float(w) for w in plant.init_half_width]  # the plant's spec
         self.limits = plant.failure_limits_tensor(torch.zeros((), dtype=dtype, device=self.device))
         self.learner_ids = torch.arange(controller.n_learners, device=self.device)
@@ -269,15 +270,17 @@ class ADHDP:
         level = {k: state["hyper"][k] for k in st.noise.active}
         # with sensor noise the controller acts on, and learns from, what it measures; failure (the
         # restart) reads the true state
-        y = measure(x, level, seed, self.learner_ids, step.expand_as(self.learner_ids)) if level else x
-        u = ctrl.act(y, params)
+        draw = NoiseDraw(level, seed, self.learner_ids, step.expand_as(self.learner_ids))
+        flip = None
         if st.actor_explore > 0.0:
-            explore = state["hyper"]["actor_explore"].to(u.dtype)
-            u = torch.where(self._explore_draw(seed, step, u) < explore, -u, u)
-        force = actuate(u, level, seed, self.learner_ids, step.expand_as(self.learner_ids)) if level else u
-        x_next = self.plant.step(x, force)
-        failed = out_of_bounds(x_next, self.limits)
-        x_next = torch.where(x_next.isfinite().all(-1, keepdim=True), x_next, x)
+            explore = state["hyper"]["actor_explore"]
+
+            def flip(u):
+                return torch.where(self._explore_draw(seed, step, u) < explore.to(u.dtype), -u, u)
+
+        t = closed_loop_step(self.plant, lambda y: ctrl.act(y, params), x, self.limits, draw, flip)
+        y, u, failed = t.y, t.u, t.failed
+        x_next = torch.where(t.x_next.isfinite().all(-1, keepdim=True), t.x_next, x)  # never into the weights
         y_next = x_next
         if level:  # the reading the next step acts on (the same draw: one reading per sample)
             y_next = measure(x_next, level, seed, self.learner_ids, (step + 1).expand_as(self.learner_ids))
