@@ -31,6 +31,7 @@ c0 = 5), within a median of 0.065 rad after settling, too near the 0.1-rad targe
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import torch
 
@@ -56,7 +57,7 @@ class TwoLinkArm(EulerLagrangePlant):
     # The largest holding torques within the failure limits are 21.2 N m (joint 1) and 9.81 N m (joint
     # 2, link 2 horizontal), so 30 and 20 N m hold every configuration a trial may visit, with margins
     # of 1.4 and 2.
-    input_limits = (30.0, 20.0)
+    input_limits: tuple[float, ...] = (30.0, 20.0)
     # 0.5 rad about the target on each joint: far enough beyond the starts and the chattering for a
     # controller to recover, near enough that the torques above exceed gravity everywhere inside.
     failure_limits = (0.5, 0.5, None, None)
@@ -76,7 +77,7 @@ class TwoLinkArm(EulerLagrangePlant):
         I2: float = 0.33,
         g: float = 9.81,
         b: float = 0.0,
-        target: list[float] | None = None,
+        target: Sequence[float] | None = None,
         tau: float = 0.01,
         integrator: str = "euler",
         substeps: int = 1,
