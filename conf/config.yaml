@@ -11,6 +11,7 @@ defaults:
   - plant: cartpole
   - critic: linear
   - actor: surface
+  - rule: adhdp
   - protocol: frozen
   - _self_
 

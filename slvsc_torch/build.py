@@ -10,14 +10,14 @@ from pathlib import Path
 import torch
 
 from slvsc_torch.compiling import compiled_marker
-from slvsc_torch.config import Config, build_target, noise_of, rule_settings, to_dict
+from slvsc_torch.config import Config, build_target, noise_of, rule_settings, target_class, to_dict
 from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.errors import first_line
 from slvsc_torch.evaluation.protocol import EvalResult, evaluate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
-from slvsc_torch.learning.adhdp import ADHDP
+from slvsc_torch.learning.rule import LearningRule
 from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_CRITIC_INIT
@@ -103,7 +103,8 @@ def build_controller(
     plant = build_plant(cfg) if plant is None else plant
     n = cfg.learners if n_learners is None else n_learners
     c, a = cfg.critic, cfg.actor
-    critic = build_target("critic.model", c.model, plant, n)
+    extra = target_class("rule", cfg.rule).critic_extra_inputs  # inputs the rule feeds the critic
+    critic = build_target("critic.model", c.model, plant, n, extra_inputs=extra)
     actor = None if a.model is None else build_target("actor.model", a.model, plant, n)
     ids = torch.arange(n)
     if init:
@@ -115,11 +116,18 @@ def build_controller(
     return ctrl.to(device=cfg.device, dtype=dtype_of(cfg))
 
 
+def build_rule(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController) -> LearningRule:
+    """The learning rule of ``cfg.rule`` (a ``_target_`` entry, ``conf/rule/``) for ``controller``."""
+    settings = rule_settings(cfg)
+    given = {"controller": controller, "plant": plant, "settings": settings, "seed": cfg.seed,
+             "dtype": dtype_of(cfg)}  # fmt: skip
+    return build_target("rule", cfg.rule, given=given)
+
+
 def build_trainer(
     cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController, compile: bool = False
 ) -> Trainer:
-    rule = ADHDP(controller, plant, rule_settings(cfg), seed=cfg.seed, dtype=dtype_of(cfg))
-    return Trainer(rule, compile=compile)
+    return Trainer(build_rule(cfg, plant, controller), compile=compile)
 
 
 def run_evaluation(

@@ -20,9 +20,10 @@ import dataclasses
 import importlib
 import inspect
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -47,6 +48,7 @@ TARGETS = {
     "plant": "slvsc_torch.plants.base.EulerLagrangePlant",
     "critic.model": "slvsc_torch.control.batched.LearnerModule",
     "actor.model": "slvsc_torch.control.batched.LearnerModule",
+    "rule": "slvsc_torch.learning.rule.LearningRule",
 }
 
 
@@ -163,6 +165,9 @@ class Config:
     # the plant (a _target_ entry): its spec (input_limits, failure_limits, init_half_width, target_band)
     # comes from the class, and any constructor argument given here overrides it
     plant: dict[str, Any] = _target("slvsc_torch.plants.CartPole")
+    # the learning rule (a _target_ entry, conf/rule/): ADHDP, Eq. (15)-(18); its settings are the
+    # fields of this config that ADHDPSettings names, its own arguments (if any) go here
+    rule: dict[str, Any] = _target("slvsc_torch.learning.adhdp.ADHDP")
     surface: SurfaceConfig = field(default_factory=SurfaceConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
     actor: ActorConfig = field(default_factory=ActorConfig)
@@ -188,7 +193,8 @@ class Config:
         _positive("surface.c0", self.surface.c0)
         _per_component("surface.delta", self.surface.delta, n, "generalized coordinate", _positive)
         c, a = self.critic, self.actor
-        critic = build_target("critic.model", c.model, plant)
+        rule = target_class("rule", self.rule)
+        critic = build_target("critic.model", c.model, plant, extra_inputs=rule.critic_extra_inputs)
         if a.model is not None:
             build_target("actor.model", a.model, plant)
         for prefix, group in (("critic", c), ("actor", a)):
@@ -266,7 +272,7 @@ def register_configs() -> None:
 
 
 # --- building a _target_ entry ----------------------------------------------------------------
-def target_class(key: str, entry: dict) -> type:
+def target_class(key: str, entry: dict) -> Any:
     """The class an entry's ``_target_`` names, checked against the kind ``key`` wants."""
     if not isinstance(entry, dict) or not isinstance(entry.get("_target_"), str):
         raise ConfigError(f"{key}={entry!r} is not allowed; it needs a _target_ naming a class")
@@ -287,27 +293,41 @@ def target_class(key: str, entry: dict) -> type:
     return cls
 
 
-def model_sizes(plant) -> dict[str, int]:
-    """What a model may ask for by name: n coordinates, the 2n states, m actuators."""
-    return {"dim": plant.n_coords, "state_dim": 2 * plant.n_coords, "n_inputs": plant.n_inputs}
+def model_sizes(plant, extra_inputs: int = 0) -> dict[str, int]:
+    """What a model may ask for by name: n coordinates, the 2n states, m actuators; a critic whose rule
+    feeds it ``extra_inputs`` more (``LearningRule.critic_extra_inputs``) sees that many more."""
+    n = plant.n_coords
+    return {"dim": n + extra_inputs, "state_dim": 2 * n + extra_inputs, "n_inputs": plant.n_inputs}
 
 
-def build_target(key: str, entry: dict, plant=None, n_learners: int = 1):
-    """Build ``entry`` with ``hydra.utils.instantiate``; a model also gets ``n_learners`` and the sizes
-    its constructor names. Any error of the constructor becomes one ``ConfigError`` line."""
+def build_target(
+    key: str,
+    entry: dict,
+    sized_by=None,
+    n_learners: int = 1,
+    extra_inputs: int = 0,
+    given: dict | None = None,
+):
+    """Build ``entry`` with ``hydra.utils.instantiate``; a model (``sized_by`` a plant) also gets
+    ``n_learners`` and the sizes its constructor names; ``given`` keyword arguments are passed as they
+    are (a rule's controller, plant, settings),
+    and the entry's own nested entries reach its constructor unbuilt. Any error of the constructor
+    becomes one ``ConfigError`` line."""
     from hydra.utils import instantiate
 
     cls = target_class(key, entry)
-    kwargs = {}
-    args = ()
-    if plant is not None:
+    kwargs: dict[str, Any] = dict(given or {})
+    args: tuple[int, ...] = ()
+    if sized_by is not None:
         names = set(inspect.signature(cls).parameters)
-        kwargs = {k: v for k, v in model_sizes(plant).items() if k in names and k not in entry}
+        sizes = model_sizes(sized_by, extra_inputs)
+        kwargs.update({k: v for k, v in sizes.items() if k in names and k not in entry})
         args = (n_learners,)
     try:
-        return instantiate(entry, *args, **kwargs, _convert_="all")
+        # the entry's values as plain data; ``given`` (objects) reach the constructor as they are
+        return instantiate(entry, _partial_=True, _convert_="all", _recursive_=False)(*args, **kwargs)
     except Exception as exc:  # a wrong argument or value, reported by the constructor itself
-        cause = exc
+        cause: BaseException = exc
         while cause.__cause__ is not None:
             cause = cause.__cause__
         reason = first_line(cause)
@@ -347,7 +367,7 @@ def validate(data: dict) -> Config:
         merged = OmegaConf.merge(OmegaConf.structured(Config), data)
         for key, value in entries.items():
             OmegaConf.update(merged, key, value, merge=False)
-        cfg = OmegaConf.to_object(merged)
+        cfg = cast(Config, OmegaConf.to_object(merged))  # a structured Config's object is a Config
     except OmegaConfBaseException as exc:
         raise ConfigError(_one_line(exc)) from None
     cfg.check()
@@ -359,7 +379,9 @@ def validate(data: dict) -> Config:
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
 
-def compose(overrides: list[str] = (), config_dir: str | None = None, config_name: str = "config") -> Config:
+def compose(
+    overrides: Sequence[str] = (), config_dir: str | None = None, config_name: str = "config"
+) -> Config:
     """The checked ``Config`` that ``scripts/train.py OVERRIDES`` runs: Hydra composes ``config_name``
     from ``config_dir`` (default ``conf/``) with the command-line ``overrides`` (``["critic=mlp",
     "seed=3"]``), then ``validate``. Every mistake, in an override or a value, is one ``ConfigError``
@@ -368,7 +390,7 @@ def compose(overrides: list[str] = (), config_dir: str | None = None, config_nam
 
 
 def compose_data(
-    overrides: list[str] = (), config_dir: str | None = None, config_name: str = "config"
+    overrides: Sequence[str] = (), config_dir: str | None = None, config_name: str = "config"
 ) -> dict:
     """What ``compose`` validates: the composed config as plain, resolved data (no ``hydra`` node), for
     configs with keys beyond the schema (``evaluate``'s ``checkpoint``, ``+controller=lqr``)."""
@@ -380,7 +402,7 @@ def compose_data(
     try:
         with initialize_config_dir(config_dir=str(folder), version_base="1.3"):
             cfg = hydra_compose(config_name=config_name, overrides=list(overrides))
-        data = OmegaConf.to_container(cfg, resolve=True)
+        data = cast(dict, OmegaConf.to_container(cfg, resolve=True))  # a composed DictConfig: a dict
     except OmegaConfBaseException as exc:
         raise ConfigError(_one_line(exc)) from None
     except HydraException as exc:

@@ -85,8 +85,8 @@ def evaluate(
     steps = int(round(episode_s / plant.tau))
     settle = int(round(settle_s / plant.tau))
 
-    level = {} if noise is None else noise.active
-    level = {k: torch.tensor(v, dtype=torch.float64, device=device) for k, v in level.items()}
+    active = {} if noise is None else noise.active
+    level = {k: torch.tensor(v, dtype=torch.float64, device=device) for k, v in active.items()}
     episode = counter.expand(n, episodes)
     learner = ids.expand(n, episodes)
     # graph inputs, not constants: one graph serves every seed and episode length
@@ -121,7 +121,7 @@ def evaluate(
     run = compile_step(steps_from) if compile else steps_from
     failed = out_of_bounds(x, limits)
     max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
-    traj = [x[0, 0].clone()] if record else None
+    traj = [x[0, 0].clone()]  # learner 0, episode 0 (kept when ``record``)
     compile_s = 0.0
     if compile:  # the first call compiles; with no steps to run, it is all compile
         t0 = time.perf_counter()
@@ -141,6 +141,6 @@ def evaluate(
         failed=failed,
         max_abs=max_abs.amax(1),
         checked=names,
-        trajectory=torch.stack(traj) if record else None,
+        trajectory=torch.stack(traj) if record else None,  # fmt: skip
         compile_s=compile_s,
     )

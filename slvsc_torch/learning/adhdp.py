@@ -63,6 +63,7 @@ default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import torch
 from torch.func import grad
@@ -70,8 +71,10 @@ from torch.func import grad
 from slvsc_torch import rng
 from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
 from slvsc_torch.control.controller import SelfLearningController
+from slvsc_torch.control.critic import LinearInWeights
 from slvsc_torch.control.surface import sliding_surface, utility
 from slvsc_torch.errors import ConfigError, at_least, non_negative, one_of, positive
+from slvsc_torch.learning.rule import LearningRule, State
 from slvsc_torch.noise import Noise, measure
 from slvsc_torch.plants.base import EulerLagrangePlant
 
@@ -84,7 +87,6 @@ HYPER = (
     "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "failure_cost",
     "actor_explore", "critic_stop", "actor_stop",
 )  # fmt: skip
-State = dict  # {"x", "step", "failures", "trial_steps", "diverged", "params": {"critic", "actor"}, ...}
 
 
 @dataclass(frozen=True)
@@ -166,7 +168,7 @@ def _per_learner(mask: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
     return mask.view(-1, *([1] * (like.dim() - 1)))
 
 
-class ADHDP:
+class ADHDP(LearningRule):
     """The learning step of ``N`` independent learners, each with its own plant (Section 4.2, 5.2).
 
     On a failure (``out_of_bounds``: one of the plant's ``failure_limits`` crossed, or a non-finite
@@ -217,10 +219,11 @@ class ADHDP:
         if self.decay_steps == 0:  # constant step sizes: the final ones are not used
             hyper.pop("lr_critic_final"), hyper.pop("lr_actor_final")
         hyper.update(st.noise.active)  # the noise levels switched on, e.g. "sensor_uniform"
-        state = {
+        x = self.fresh_states(seed, zero)
+        state: State = {
             "seed": seed,
             "hyper": {k: torch.tensor(v, dtype=torch.float64, device=self.device) for k, v in hyper.items()},
-            "x": self.fresh_states(seed, zero),
+            "x": x,
             "step": zero,
             "failures": torch.zeros(n, dtype=torch.long, device=self.device),
             "trial_steps": torch.zeros(n, dtype=torch.long, device=self.device),
@@ -232,9 +235,9 @@ class ADHDP:
         }
         if st.critic_replay > 0:
             state["writes"] = zero
-            state["buffer"] = self._empty_buffer(state["x"])
+            state["buffer"] = self._empty_buffer(x)
         if st.critic_rule == "rls":
-            f = self._phi(state["x"], self.controller.act(state["x"]))
+            f = self._phi(x, self.controller.act(x))
             eye = torch.eye(f.shape[-1], dtype=torch.float64, device=self.device)
             state["P"] = (st.critic_rls_p0 * eye).repeat(n, 1, 1)
         return state
@@ -293,7 +296,7 @@ class ADHDP:
         else:
             zeros = torch.zeros_like(U_next)
             with torch.no_grad():
-                stats = {"J": ctrl.J(y, u, params), "e_c": zeros, "e_a": zeros}
+                stats = {"J": self.value(y, u, params), "e_c": zeros, "e_a": zeros}
         new["step"] = step + 1
         new["failures"] = state["failures"] + failed.long()
         # the length of the trial under way: steps since the learner's last (re)start
@@ -303,6 +306,10 @@ class ADHDP:
         else:
             new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, new["step"]), x_next)
         return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
+
+    def value(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:
+        """The critic's ``J(x, u)`` under ``params`` (a rule that feeds the critic more overrides it)."""
+        return self.controller.J(x, u, params)
 
     def _explore_draw(self, seed: torch.Tensor, step: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """One uniform number per (learner, actuator, step); actuator ``i`` has its own stream."""
@@ -454,7 +461,8 @@ class ADHDP:
     # --- RLS-TD ---------------------------------------------------------------------------------
     def _phi(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         ctrl = self.controller
-        return ctrl.critic.phi(ctrl.observe(x, ctrl.critic.obs), u / ctrl.output_map.force(u))
+        critic = cast(LinearInWeights, ctrl.critic)  # a critic with phi() (checked in __init__)
+        return critic.phi(ctrl.observe(x, critic.obs), u / ctrl.output_map.force(u))
 
     def _rls_critic(self, h, pc, pa, P, diverged, x, u, x_next, U_next, failed):
         """One RLS-TD step per learner (``critic_rule="rls"``); returns ``J`` and ``e_c`` (Eq. 15)."""

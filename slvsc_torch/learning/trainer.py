@@ -1,7 +1,7 @@
 """Many independent learners, each with its own plant, learning online (Section 4.2 and 5.2).
 
-The trainer owns the learning state and advances it with ``ADHDP.step``, eagerly or compiled. It
-knows nothing about Hydra, TensorBoard or files; the scripts wire those to it.
+The trainer owns the learning state and advances it with its rule's ``step`` (a ``LearningRule``),
+eagerly or compiled. It knows nothing about Hydra, TensorBoard or files; the scripts wire those to it.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from torch._higher_order_ops import while_loop
 from torch.utils._pytree import tree_flatten, tree_unflatten
 
 from slvsc_torch.compiling import compile_step
-from slvsc_torch.learning.adhdp import ADHDP
+from slvsc_torch.learning.rule import LearningRule
 
 CHUNK = 50  # the most sampling steps one call of the compiled step advances
 
@@ -33,7 +33,7 @@ class Trainer:
     resumed with the same ``compile``, whatever the calls' ``k``).
     """
 
-    def __init__(self, rule: ADHDP, compile: bool = False) -> None:
+    def __init__(self, rule: LearningRule, compile: bool = False) -> None:
         self.rule = rule
         self.controller = rule.controller
         self.compiled = bool(compile)
@@ -128,7 +128,7 @@ class Trainer:
 
     def learn_steps(self, k: int, learn: bool = True) -> tuple[torch.Tensor, dict[str, torch.Tensor] | None]:
         """``k`` sampling steps for every learner (``0 <= k <= CHUNK``): learner 0's state after each
-        step, shape ``(k, 2n)``, and the last step's record (``ADHDP.step``'s; None when ``k = 0``)."""
+        step, shape ``(k, 2n)``, and the last step's record (the rule's ``step``'s; None when ``k = 0``)."""
         if not 0 <= k <= CHUNK:
             raise ValueError(f"k={k!r} is not allowed; one call advances 0 to {CHUNK} steps")
         self.state, traj, rec = self._fn(learn)(self.state, k)
