@@ -150,6 +150,9 @@ class ADHDPSettings:
             raise ConfigError(str(exc)) from None
 
 
+DEFAULT_SETTINGS = ADHDPSettings()
+
+
 def config_path(name: str) -> str:
     """Where setting ``name`` sits in the config: ``critic_cycles`` is ``critic.cycles``."""
     head, _, rest = name.partition("_")
@@ -182,7 +185,7 @@ class ADHDP(LearningRule):
         self,
         controller: SelfLearningController,
         plant: EulerLagrangePlant,
-        settings: ADHDPSettings = ADHDPSettings(),
+        settings: ADHDPSettings = DEFAULT_SETTINGS,
         *,
         seed: int = 0,
         dtype: torch.dtype = torch.float32,

@@ -1,0 +1,167 @@
+"""He, Ni and Fu's (2012) goal representation HDP (GrHDP): ADHDP with a reference network.
+
+A reference network ``f(x, u)`` learns an internal reinforcement signal ``sigma`` that the critic sees
+as one more input and learns from in place of the hand-made utility, while the reference network is
+trained through the critic against the primary reinforcement (Eq. 5's utility ``U``). Everything else
+(closed loop, exploration, noise, failures and restarts, divergence guard, step-size schedule) is the
+``ADHDP`` step's.
+
+Their equations use Si and Wang's convention (``J(t-1)`` estimated one step late, a reward
+``r in {-1, 0}``); this project's (Eq. 15-18) a cost ``U``, the forward target ``U + gamma J(next)`` and
+a fixed target at failure. The translation, which is this project's reading:
+
+- reference:  ``sigma_n = bsig(f(x_n, u_n))``, ``bsig(k) = (1 - e^-k) / (1 + e^-k) = tanh(k / 2)``;
+- critic:     ``J_n = J(x_n, u_n, sigma_n)``;
+- critic error (their path 3, ``e_c = alpha J(t) - [J(t-1) - s(t)]``): ``e_c = J_n - [sigma_{n+1} +
+  gamma J_{n+1}]``, the target held (semi-gradient, as ``ADHDP``), ``failure_cost`` where the trial
+  failed;
+- reference error (path 2, ``e_f = alpha J(t) - [J(t-1) - r(t)]``): ``e_f = J_n - [U_{n+1} + gamma
+  J_{n+1}]``, ``E_f = e_f^2 / 2`` minimized in the reference weights through ``J_{n+1}``'s dependence
+  on ``sigma_{n+1}`` (``J_n`` held, as their ``J(t-1)``); no update on a failing step, where no
+  ``J_{n+1}`` enters;
+- action (path 1): ``e_a = J(x_n, u(x_n), sigma(x_n, u(x_n)))``, ``E_a = e_a^2 / 2`` (or ``J``),
+  back-propagated through the critic and the reference network into the action model.
+
+The critic is built one input wider (``critic_extra_inputs = 1``: ``sigma`` joins its observation),
+so any critic model serves; the reference model is any critic-shaped ``LearnerModule``
+(``forward(obs, u/F) -> (N, *batch)``). Replay and RLS-TD are ADHDP's options and are refused here.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import torch
+from torch.func import functional_call, grad
+
+from slvsc_torch.control.controller import SelfLearningController
+from slvsc_torch.learning.adhdp import ADHDP, DEFAULT_SETTINGS, ADHDPSettings
+from slvsc_torch.learning.rule import State
+from slvsc_torch.plants.base import EulerLagrangePlant
+
+STREAM_REFERENCE_INIT = 300  # initial reference-network weights (slvsc_torch.rng; 300 + 16 k per tensor)
+DEFAULT_REFERENCE = {"_target_": "slvsc_torch.control.critic.MLPCritic", "hidden": 6, "head": "joint"}
+
+
+class GrHDP(ADHDP):
+    critic_extra_inputs: ClassVar[int] = 1
+
+    def __init__(
+        self,
+        controller: SelfLearningController,
+        plant: EulerLagrangePlant,
+        settings: ADHDPSettings = DEFAULT_SETTINGS,
+        *,
+        seed: int = 0,
+        dtype: torch.dtype = torch.float32,
+        reference: dict[str, Any] | None = None,
+        lr_reference: float = 0.03,
+        reference_cycles: int = 1,
+        reference_init_std: float = 0.1,
+    ) -> None:
+        from slvsc_torch.config import build_target  # the config builds models; it imports this package
+
+        if controller.actor is None:
+            raise ValueError("rule=grhdp needs an action model (actor.model); the greedy action is ADHDP's")
+        if settings.critic_rule != "sgd" or settings.critic_replay > 0:
+            raise ValueError(
+                "rule=grhdp takes critic.rule='sgd' and critic.replay=0 (RLS-TD and replay are ADHDP's)"
+            )
+        if not (lr_reference >= 0 and reference_cycles >= 1 and reference_init_std >= 0):
+            raise ValueError(
+                "rule.lr_reference must be >= 0, rule.reference_cycles >= 1, rule.reference_init_std >= 0"
+            )
+        super().__init__(controller, plant, settings, seed=seed, dtype=dtype)
+        n = controller.n_learners
+        ref = build_target("rule.reference", reference or DEFAULT_REFERENCE, plant, n)
+        ref.init_parameters(seed, torch.arange(n), STREAM_REFERENCE_INIT, reference_init_std)
+        self.reference = ref.to(device=self.device, dtype=dtype)
+        self.lr_reference, self.reference_cycles = float(lr_reference), int(reference_cycles)
+
+    def init_state(self) -> State:
+        state = super().init_state()
+        state["params"]["reference"] = {k: p.detach().clone() for k, p in self.reference.named_parameters()}
+        state["hyper"]["lr_reference"] = torch.tensor(
+            self.lr_reference, dtype=torch.float64, device=self.device
+        )
+        return state
+
+    # --- the three networks -------------------------------------------------------------------------
+    def sigma(self, x: torch.Tensor, u: torch.Tensor, pr: dict) -> torch.Tensor:
+        """The internal reinforcement ``sigma = bsig(f(x, u)) in (-1, 1)``, shape ``(N, *batch)``."""
+        ctrl = self.controller
+        obs = ctrl.observe(x, self.reference.obs)
+        return torch.tanh(0.5 * functional_call(self.reference, pr, (obs, u / ctrl.output_map.force(u))))
+
+    def J(self, x: torch.Tensor, u: torch.Tensor, pc: dict, pr: dict) -> torch.Tensor:
+        """``J(x, u, sigma(x, u))``: the critic with ``sigma`` as its last observed input."""
+        ctrl = self.controller
+        obs = torch.cat((ctrl.observe(x, ctrl.critic.obs), self.sigma(x, u, pr).unsqueeze(-1)), dim=-1)
+        return functional_call(ctrl.critic, pc, (obs, u / ctrl.output_map.force(u)))
+
+    def value(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:
+        return self.J(x, u, params["critic"], params["reference"])
+
+    def update(self, state, x, u, x_next, U_next, failed) -> dict:
+        """Critic (path 3), reference (path 2), action model (path 1), each ``*_cycles`` times, on one
+        transition per learner; ``stats``: ``J``, ``e_c``, ``e_a`` before the updates."""
+        st, h = self.settings, state["hyper"]
+        pc, pa, pr = (dict(state["params"][k]) for k in ("critic", "actor", "reference"))
+        diverged = state["diverged"]
+        batch = [t.unsqueeze(1) for t in (x, u, x_next, U_next, failed)]  # (N, 1, ...): one transition
+        lr = self._rate(h, "critic", self._clock(state))
+        for _ in range(st.critic_cycles):
+            grads, (J, e_c) = grad(self._grhdp_critic_loss, has_aux=True)(pc, pa, pr, h, *batch)
+            done = self._below(h, "critic_stop", e_c)
+            if done is not None and self.eager and bool(done.all()):
+                break
+            pc, diverged = self._sgd(pc, grads, lr, diverged, done)
+        for _ in range(self.reference_cycles):
+            grads = grad(self._reference_loss)(pr, pc, pa, h, *batch)
+            pr, diverged = self._sgd(pr, grads, h["lr_reference"], diverged, failed)
+        lr = self._rate(h, "actor", self._clock(state))
+        e_a = torch.zeros_like(e_c[:, 0])
+        for _ in range(st.actor_cycles):
+            grads, J_a = grad(self._grhdp_actor_loss, has_aux=True)(pa, pc, pr, batch[0])
+            e_a = J_a[:, 0]
+            hold = None if st.actor_update_on_failure else failed
+            done = self._below(h, "actor_stop", J_a)
+            if done is not None:
+                hold = done if hold is None else hold | done
+                if self.eager and bool(hold.all()):
+                    break
+            pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
+        return {
+            "params": {"critic": pc, "actor": pa, "reference": pr},
+            "diverged": diverged,
+            "stats": {"J": J[:, 0].detach(), "e_c": e_c[:, 0].detach(), "e_a": e_a.detach()},
+        }
+
+    def _next(self, pc, pa, pr, x_next):
+        """``J_{n+1}`` and ``sigma_{n+1}`` at the action model's next action."""
+        u_next = self.controller.act(x_next, {"critic": pc, "actor": pa}).detach()
+        return self.J(x_next, u_next, pc, pr), self.sigma(x_next, u_next, pr)
+
+    def _grhdp_critic_loss(self, pc, pa, pr, h, x, u, x_next, U_next, failed):
+        held = {k: v.detach() for k, v in pc.items()}
+        J_next, sigma_next = self._next(held, pa, pr, x_next)
+        target = (sigma_next + h["gamma"].to(J_next.dtype) * J_next).detach()
+        if self.settings.failure_cost is not None:
+            target = torch.where(failed, h["failure_cost"].to(target.dtype).expand_as(target), target)
+        J = self.J(x, u, pc, pr)
+        e_c = J - target
+        return 0.5 * (e_c**2).mean(1).sum(), (J.detach(), e_c.detach())
+
+    def _reference_loss(self, pr, pc, pa, h, x, u, x_next, U_next, failed):
+        held = {k: v.detach() for k, v in pr.items()}
+        J_n = self.J(x, u, pc, held).detach()
+        J_next, _ = self._next(pc, pa, pr, x_next)
+        e_f = J_n - (U_next + h["gamma"].to(J_next.dtype) * J_next)
+        e_f = torch.where(failed, torch.zeros_like(e_f), e_f)  # no J_{n+1} past a failure
+        return 0.5 * (e_f**2).mean(1).sum()
+
+    def _grhdp_actor_loss(self, pa, pc, pr, x):
+        u = self.controller.action(x, {"critic": pc, "actor": pa})
+        J_a = self.J(x, u, pc, pr)
+        loss = J_a if self.settings.actor_loss == "J" else 0.5 * J_a**2
+        return loss.mean(1).sum(), J_a.detach()

@@ -1,0 +1,106 @@
+"""GrHDP (He, Ni and Fu 2012) as a second learning rule: one step computed by hand, and the rule is
+one module plus one yaml that the trainer, the trials protocol and ``train`` run unchanged."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from slvsc_torch.config import ConfigError, compose
+from slvsc_torch.control import OutputMap, SelfLearningController
+from slvsc_torch.control.actor import RawLinearActor
+from slvsc_torch.control.critic import RawLinearCritic
+from slvsc_torch.learning.adhdp import ADHDPSettings
+from slvsc_torch.learning.grhdp import GrHDP
+from slvsc_torch.plants import CartPole
+from slvsc_torch.runner import train
+from tests.conftest import small_config
+
+F, GAMMA, LC, LA, LF, COST = 10.0, 0.9, 0.05, 0.07, 0.11, 10.0
+X = [[0.05, 0.1, -0.2, 0.3], [-0.02, -0.4, 0.1, 0.0], [0.08, 0.0, 0.5, -0.2]]
+X_NEXT = [[0.06, 0.12, -0.1, 0.2], [-0.03, -0.45, 0.2, 0.1], [0.3, 0.0, 0.6, -0.1]]
+U_APPLIED = [10.0, -10.0, 10.0]
+U_NEXT = [0.0, 1.0, 1.0]
+FAILED = [False, False, True]
+
+
+def bsig(k):
+    return (1 - np.exp(-k)) / (1 + np.exp(-k))
+
+
+def test_one_grhdp_step_is_the_three_updates_written_out():
+    """Raw linear models, so every gradient is a closed form: critic (path 3) on ``sigma + gamma J``,
+    then the reference network (path 2) through ``J_{n+1}``'s ``sigma``, then the action model (path
+    1) through critic and reference network; no reference update where the trial failed."""
+    n = 3
+    ctrl = SelfLearningController(
+        RawLinearCritic(n, state_dim=5), RawLinearActor(n, state_dim=4), OutputMap(F, "bang_bang", "tanh"),
+        10.0, [2.0, 12.0],
+    ).to(torch.float64)  # fmt: skip
+    st = ADHDPSettings(gamma=GAMMA, lr_critic=LC, lr_actor=LA, failure_cost=COST, actor_explore=0.0,
+                       actor_update_on_failure=True)  # fmt: skip
+    rule = GrHDP(ctrl, CartPole(), st, dtype=torch.float64, lr_reference=LF,
+                 reference={"_target_": "slvsc_torch.control.critic.RawLinearCritic"})  # fmt: skip
+    g = torch.Generator().manual_seed(7)
+    Wc, Wa, Wf = (0.3 * torch.randn(n, *s, generator=g, dtype=torch.float64) for s in ((7,), (1, 5), (6,)))
+    state = rule.init_state()
+    state["params"] = {"critic": {"W": Wc}, "actor": {"W": Wa}, "reference": {"W": Wf}}
+    t = lambda v: torch.tensor(v, dtype=torch.float64)  # noqa: E731
+    out = rule.update(state, t(X), t(U_APPLIED).view(n, 1), t(X_NEXT), t(U_NEXT), torch.tensor(FAILED))
+    wc, wa, wf = Wc.numpy(), Wa.numpy()[:, 0], Wf.numpy()
+    for i in range(n):
+        x, xn = np.array(X[i]), np.array(X_NEXT[i])
+        a = U_APPLIED[i] / F
+        psi = lambda s, b: np.concatenate([s, [b, 1.0]])  # noqa: E731  (reference features)
+        phi = lambda s, sig, b: np.concatenate([s, [sig, b, 1.0]])  # noqa: E731  (critic features)
+        sig_n = bsig(wf[i] @ psi(x, a))
+        a_next = 1.0 if wa[i] @ np.append(xn, 1.0) >= 0 else -1.0
+        sig_next = bsig(wf[i] @ psi(xn, a_next))
+        # critic: semi-gradient on J_n toward sigma_{n+1} + gamma J_{n+1} (the failure target when failed)
+        target = COST if FAILED[i] else sig_next + GAMMA * wc[i] @ phi(xn, sig_next, a_next)
+        e_c = wc[i] @ phi(x, sig_n, a) - target
+        wc1 = wc[i] - LC * e_c * phi(x, sig_n, a)
+        # reference: e_f = J_n - (U + gamma J_{n+1}); dE_f/dWf through sigma_{n+1} only
+        wf1 = wf[i].copy()
+        if not FAILED[i]:
+            e_f = wc1 @ phi(x, sig_n, a) - (U_NEXT[i] + GAMMA * wc1 @ phi(xn, sig_next, a_next))
+            wf1 = wf[i] - LF * e_f * (-GAMMA) * wc1[4] * 0.5 * (1 - sig_next**2) * psi(xn, a_next)
+        # action: J_a = J(x, u(x), sigma(x, u(x))) with the new critic and reference weights
+        v = wa[i] @ np.append(x, 1.0)
+        b = 1.0 if v >= 0 else -1.0
+        sig_a = bsig(wf1 @ psi(x, b))
+        J_a = wc1 @ phi(x, sig_a, b)
+        dJ_db = wc1[5] + wc1[4] * 0.5 * (1 - sig_a**2) * wf1[4]
+        wa1 = wa[i] - LA * J_a * dJ_db * (1 - np.tanh(v) ** 2) * np.append(x, 1.0)
+        np.testing.assert_allclose(out["params"]["critic"]["W"][i].numpy(), wc1, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(out["params"]["reference"]["W"][i].numpy(), wf1, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(out["params"]["actor"]["W"][i, 0].numpy(), wa1, rtol=1e-12, atol=1e-14)
+    assert not np.allclose(out["params"]["reference"]["W"][0].numpy(), wf[0])  # it did learn
+    assert torch.equal(out["params"]["reference"]["W"][2], Wf[2])  # held where the trial failed
+
+
+def test_rule_grhdp_is_a_config_group_that_train_runs_unchanged(tmp_path):
+    cfg = compose(["rule=grhdp", "rule.lr_reference=0.05"])
+    assert cfg.rule["_target_"] == "slvsc_torch.learning.grhdp.GrHDP" and cfg.rule["lr_reference"] == 0.05
+    assert small_config().rule["_target_"] == "slvsc_torch.learning.adhdp.ADHDP"  # the default rule
+    small = small_config(rule=cfg.rule, **{"protocol.name": "trials", "protocol.balance_steps": 50,
+                                           "protocol.max_trials": 3})  # fmt: skip
+    metrics = train(small, tmp_path)
+    assert json.loads((tmp_path / "metrics.json").read_text())["protocol"] == "trials"
+    assert metrics["learn_steps"] >= 50
+    state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["trainer"]
+    assert set(state["params"]) == {"critic", "actor", "reference"}
+
+
+def test_bad_grhdp_arguments_are_one_line():
+    with pytest.raises(ConfigError, match="rule.lr_reference"):
+        from slvsc_torch.build import build_controller, build_plant, build_trainer
+
+        cfg = small_config(rule={"_target_": "slvsc_torch.learning.grhdp.GrHDP", "lr_reference": -1.0})
+        plant = build_plant(cfg)
+        build_trainer(cfg, plant, build_controller(cfg, plant))
+    with pytest.raises(ConfigError, match="rule._target_"):
+        small_config(rule={"_target_": "slvsc_torch.plants.CartPole"})
