@@ -110,11 +110,11 @@ def test_the_experiment_composes_with_their_settings():
 def test_their_trials_protocol_runs_under_the_experiments_settings(tmp_path):
     cfg = compose(
         ["+experiment=si_wang", "learners=4", "protocol.balance_steps=50", "protocol.max_trials=3",
-         "compile=never", "log.tensorboard=false", "log.progress=false"]
+         "protocol.max_s=0.4", "compile=never", "log.tensorboard=false", "log.progress=false"]
     )  # fmt: skip
     cfg = validate(dataclasses.asdict(cfg))
     metrics = train(cfg, tmp_path)
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["protocol"] == "trials" and saved["n_learners"] == 4 and saved["max_trials"] == 3
     assert 0.0 <= saved["success_rate"] <= 1.0 and saved["diverged"] == 0
-    assert metrics["learn_steps"] >= 1
+    assert 1 <= metrics["learn_steps"] <= 20  # protocol.max_s: 20 steps of up to 150 cycles each

@@ -1,6 +1,6 @@
 # @package _global_
-# Si and Wang's (2001) ADHDP settings on the cart-pole, on their protocol (ANCHORS.md, "Their protocol
-# differs"; issue 19, section 2). A reference row: run as it comes, not tuned.
+# Si and Wang's (2001) ADHDP settings on the cart-pole, on their protocol (docs/results.md, "Si and
+# Wang's protocol: trials to balance"). A reference row: run as it comes, not tuned.
 #
 # Reproduced:
 # - networks: critic 5-6-1 and action 4-6-1 of bipolar sigmoids, inputs scaled by [12 deg, 120 deg/s,
@@ -20,7 +20,7 @@
 #   here to pin them), +/-10 N, 0.02 s, failure past 12 deg or 2.4 m.
 # This project's reading:
 # - their step sizes fall stepwise (-0.05 every 5 steps, floor 0.005); here the fall is linear over
-#   the same 30 steps (slvsc_torch/learning/adhdp.py, lr_decay_steps);
+#   the same 30 steps (slvsc_torch/learning/adhdp.py, lr_decay_s);
 # - a failed step's target is the fixed cost 1 with no bootstrap through the failed state;
 # - the critic sees u/F of the applied +/-F, and the gradient through the bang-bang map is the
 #   identity on the action network's output v (conf/actor/si_wang.yaml);
