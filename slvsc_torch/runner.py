@@ -152,15 +152,15 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         compiled = bool(data["compiled"])  # a resumed run steps as the run it continues did: its bits
     elif cfg.compile == "auto" and not compiled and cfg.learners * n_steps >= WARM_MIN_LEARNER_STEPS:
         warm_in_background(cfg)  # eager now, for want of a warm cache: compile it for the next run
-    learner = build_trainer(cfg, plant, controller, compile=compiled)
+    trainer = build_trainer(cfg, plant, controller, compile=compiled)
     ckpt_every = max(1, int(round(cfg.checkpoint.every_s / plant.tau)))
     dtype = dtype_of(cfg)
-    trajectory = torch.zeros(n_steps + 1, learner.x.shape[-1], dtype=dtype, device=cfg.device)
+    trajectory = torch.zeros(n_steps + 1, trainer.x.shape[-1], dtype=dtype, device=cfg.device)
     wall_before = 0.0
     if data is not None:
         check_compatible(data["config"], to_dict(cfg), resume)
         try:
-            learner.load_state_dict(data["trainer"])
+            trainer.load_state_dict(data["trainer"])
         except (RuntimeError, KeyError) as exc:
             raise CheckpointError(f"checkpoint={cfg.resume!r} does not match the config: {exc}") from None
         saved = data["trajectory"].to(cfg.device, dtype)
@@ -170,7 +170,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         if "torch_rng" in data:
             torch.set_rng_state(data["torch_rng"])
     else:
-        trajectory[0] = learner.x[0]
+        trajectory[0] = trainer.x[0]
     logger = None
     if cfg.log.tensorboard:  # imported here: evaluate.py and runs without logs need neither
         from slvsc_torch.io.tensorboard import TensorBoardLogger
@@ -182,22 +182,22 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             ckpt_path,
             {
                 "config": to_dict(cfg),
-                "trainer": learner.state_dict(),
-                "controller": learner.write_back().state_dict(),
+                "trainer": trainer.state_dict(),
+                "controller": trainer.write_back().state_dict(),
                 "models": describe(controller),
-                "step": learner.step_count,
-                "trajectory": trajectory[: learner.step_count + 1].cpu(),
+                "step": trainer.step_count,
+                "trajectory": trajectory[: trainer.step_count + 1].cpu(),
                 "learn_wall_s": learn_wall_s,
                 "torch_rng": torch.get_rng_state(),
-                "compiled": learner.compiled,
+                "compiled": trainer.compiled,
             },
         )
 
     flag: dict = {}
-    learner.warm_up(cfg.learning)  # compile before the clock starts (compile_s is reported apart)
+    trainer.warm_up(cfg.learning)  # compile before the clock starts (compile_s is reported apart)
     t0 = time.perf_counter()
-    with _stop_on_signals(flag), _progress(cfg, n_steps, learner.step_count) as bar:
-        step = learner.step_count
+    with _stop_on_signals(flag), _progress(cfg, n_steps, trainer.step_count) as bar:
+        step = trainer.step_count
         while step < n_steps:
             if "signum" in flag:
                 checkpoint(wall_before + time.perf_counter() - t0)
@@ -209,37 +209,37 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
             k = min(CHUNK, n_steps - step, ckpt_every - step % ckpt_every)
             if logger is not None:
                 k = min(k, 1 + (-step) % cfg.log.every_steps)
-            rows, stats = learner.learn_steps(k, learn=cfg.learning)
+            rows, stats = trainer.learn_steps(k, learn=cfg.learning)
             trajectory[step + 1 : step + 1 + k] = rows
             step += k
             if logger is not None and stats is not None and (step - 1) % cfg.log.every_steps == 0:
-                logger.log_step(step, stats, learner.failures, plant.state_names)
+                logger.log_step(step, stats, trainer.failures, plant.state_names)
             if step % ckpt_every == 0 and step < n_steps:
                 checkpoint(wall_before + time.perf_counter() - t0)
             bar.update(k)
     learn_wall = wall_before + time.perf_counter() - t0
     checkpoint(learn_wall)
-    learner.write_back()  # the learned weights into ``controller``
+    trainer.write_back()  # the learned weights into ``controller``
 
     t1 = time.perf_counter()
     result = run_evaluation(cfg, plant, controller)
     eval_wall = time.perf_counter() - t1
     figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
 
-    learn_steps = learner.step_count
+    learn_steps = trainer.step_count
     run_steps = learn_steps - int(data["step"]) if data is not None else learn_steps
     loop_wall = learn_wall - wall_before
     metrics = {
         **result.summary(),
-        "failures_mean": float(learner.failures.double().mean()),
+        "failures_mean": float(trainer.failures.double().mean()),
         "learn_steps": learn_steps,
         "wall_s": time.perf_counter() - t_start,
-        "compile_s": learner.compile_s + result.compile_s,  # learning's and evaluation's
+        "compile_s": trainer.compile_s + result.compile_s,  # learning's and evaluation's
         "learn_wall_s": learn_wall,
         "eval_wall_s": eval_wall - result.compile_s,
         "learner_steps_per_s": cfg.learners * run_steps / loop_wall if loop_wall > 0 else 0.0,
-        "compiled": learner.compiled,
-        "diverged": int(learner.diverged.sum()),
+        "compiled": trainer.compiled,
+        "diverged": int(trainer.diverged.sum()),
         "seed": cfg.seed,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
