@@ -9,7 +9,7 @@
 defaults:
   - slvsc_defaults
   - plant: cartpole
-  - critic: linear
+  - critic: rbf
   - actor: surface
   - rule: adhdp
   - protocol: frozen

@@ -2,7 +2,7 @@
 
     python scripts/train.py                                   # Section 5.2 defaults, 1000 learners
     python scripts/train.py learners=256 gamma=0.9 critic=mlp
-    python scripts/train.py -m seed=0,1,2 critic=linear,mlp   # Hydra multirun
+    python scripts/train.py -m seed=0,1,2 critic=rbf,mlp    # Hydra multirun
     python scripts/train.py resume=outputs/.../checkpoints/last.pt
     python scripts/train.py -m hydra/sweeper=optuna_gamma      # Optuna search (``sweep`` extra)
 

@@ -67,8 +67,8 @@ class SurfaceConfig:
 
 @dataclass
 class CriticConfig:
-    # J(x, u; Wc): a LearnerModule; linear (RBF(s) x (1, u)), linear_xu, quadratic, raw (paper), mlp
-    model: dict[str, Any] = _target("slvsc_torch.control.critic.LinearCritic", centers=9, span=2.5)
+    # J(x, u; Wc): a LearnerModule; rbf (RBF(s) x (1, u)), rbf_xu, quadratic, raw (paper), mlp, si_wang
+    model: dict[str, Any] = _target("slvsc_torch.control.critic.RBFCritic", centers=9, span=2.5)
     init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
     cycles: int = RULE.critic_cycles  # critic updates per sampling step ("sgd"); with `stop`, at most
     stop: float | None = RULE.critic_stop  # a learner's cycles end once its E_c = e_c^2/2 < stop (Si: 0.05)
@@ -204,7 +204,7 @@ class Config:
         if c.rule == "rls" and not (hasattr(critic, "phi") and len(list(critic.parameters())) == 1):
             raise ConfigError(
                 f"critic.rule='rls' is not allowed with critic.model._target_={c.model['_target_']!r}; "
-                "it needs a critic linear in one weight tensor with phi() (linear, linear_xu, quadratic)"
+                "it needs a critic linear in one weight tensor with phi() (rbf, rbf_xu, quadratic)"
             )
         _one_of("actor.output", a.output, OUTPUTS)
         _one_of("actor.gradient", a.gradient, GRADIENTS)

@@ -7,7 +7,7 @@ import torch
 
 from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.actor import MLPActor, SurfaceActor
-from slvsc_torch.control.critic import LinearCritic, MLPCritic
+from slvsc_torch.control.critic import MLPCritic, RBFCritic
 from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
 from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import CartPole
@@ -49,7 +49,7 @@ def hand_z(x) -> np.ndarray:
 
 
 def linear_surface_controller(n=3):
-    c, a = LinearCritic(n, 2, centers=CENTERS, span=SPAN), SurfaceActor(n, 2)
+    c, a = RBFCritic(n, 2, centers=CENTERS, span=SPAN), SurfaceActor(n, 2)
     c.init_parameters(5, torch.arange(n), 100, 0.3)
     a.init_parameters(5, torch.arange(n), 200, 0.3)
     return SelfLearningController(c, a, OutputMap(F), C0, list(DELTA)).double()
@@ -151,7 +151,7 @@ def test_the_mlp_step_is_the_gradient_of_the_loss_written_out():
 
 
 @pytest.mark.parametrize(
-    ("critic", "actor"), [("linear", "linear"), ("mlp", "mlp"), ("raw", "raw"), ("linear", "greedy")]
+    ("critic", "actor"), [("rbf", "linear"), ("mlp", "mlp"), ("raw", "raw"), ("rbf", "greedy")]
 )
 @pytest.mark.parametrize("bellman", ["semi_gradient", "residual"])
 def test_batched_update_equals_the_update_of_each_learner_alone(critic, actor, bellman):
@@ -172,7 +172,7 @@ def test_batched_update_equals_the_update_of_each_learner_alone(critic, actor, b
 
 
 def test_a_nan_in_one_learner_marks_it_diverged_and_leaves_the_others_untouched():
-    ctrl, ref = controller("linear", "linear", n=3), controller("linear", "linear", n=3)
+    ctrl, ref = controller("rbf", "linear", n=3), controller("rbf", "linear", n=3)
     x, u, x_next, U, failed = transitions()
     x_bad = x.clone()
     x_bad[1, 0] = float("nan")
@@ -186,7 +186,7 @@ def test_a_nan_in_one_learner_marks_it_diverged_and_leaves_the_others_untouched(
 
 
 def trainer(n, seed=0, **kw):
-    ctrl = controller("linear", "linear", n=n, seed=seed)
+    ctrl = controller("rbf", "linear", n=n, seed=seed)
     rule = ADHDP(
         ctrl, CartPole(), ADHDPSettings(**{"failure_cost": 20.0, **PLAIN, **kw}), seed=seed,
         dtype=torch.float64,
@@ -249,7 +249,7 @@ def test_same_seed_gives_bit_identical_learning_and_another_seed_does_not():
     assert not torch.equal(a.x, c.x)
 
 
-@pytest.mark.parametrize("critic", ["linear", "linear_xu", "quadratic"])
+@pytest.mark.parametrize("critic", ["rbf", "rbf_xu", "quadratic"])
 def test_rls_critic_is_the_regularized_lstd_fixed_point(critic):
     """critic_rule='rls' after K transitions under a fixed policy equals the batch LSTD solution
     ``(sum f (f - gamma f')^T + I / p0) w = sum f r + w0 / p0``."""

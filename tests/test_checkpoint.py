@@ -45,7 +45,7 @@ def test_reloaded_controller_gives_identical_actions(trained):
 def test_a_checkpoint_describes_its_controller_so_that_loading_needs_no_run_config(trained, tmp_path):
     cfg, out, _ = trained
     data = torch.load(out / "checkpoints" / "last.pt", weights_only=True)
-    assert data["models"]["critic"]["_target_"] == "slvsc_torch.control.critic.LinearCritic"
+    assert data["models"]["critic"]["_target_"] == "slvsc_torch.control.critic.RBFCritic"
     bare = {k: data[k] for k in ("format", "version", "controller", "models")}  # no config, no trainer
     torch.save(bare, tmp_path / "bare.pt")
     x = 0.2 * torch.randn(50, 4)

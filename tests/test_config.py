@@ -74,7 +74,7 @@ GROUPS = [
             "actor.model._target_": ACTOR + "RawLinearActor",
         },
     ),
-    (["actor=greedy"], {"actor.model": None, "critic.model._target_": CRITIC + "LinearCritic"}),
+    (["actor=greedy"], {"actor.model": None, "critic.model._target_": CRITIC + "RBFCritic"}),
     (
         ["+experiment=paper"],
         {

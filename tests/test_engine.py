@@ -21,22 +21,22 @@ from tests.test_models import build_model
 
 REF = Path(__file__).parent / "data" / "engine_reference_6aaab76.pt"
 CASES = {
-    "linear-surface": dict(critic="linear", actor="surface"),
-    "linear-linear": dict(critic="linear", actor="linear"),
+    "linear-surface": dict(critic="rbf", actor="surface"),
+    "linear-linear": dict(critic="rbf", actor="linear"),
     "raw-raw": dict(critic="raw", actor="raw"),
     "mlp-mlp": dict(critic="mlp", actor="mlp"),
     "mlp-surface": dict(critic="mlp", actor="surface"),
-    "linear-mlp": dict(critic="linear", actor="mlp"),
-    "linear_xu-surface": dict(critic="linear_xu", actor="surface"),
+    "linear-mlp": dict(critic="rbf", actor="mlp"),
+    "linear_xu-surface": dict(critic="rbf_xu", actor="surface"),
     "quadratic-surface": dict(critic="quadratic", actor="surface"),
-    "linear-greedy": dict(critic="linear", actor="greedy"),
-    "residual-cycles": dict(critic="linear", actor="surface", critic_bellman="residual", critic_cycles=2, actor_cycles=3),  # noqa: E501
-    "replay": dict(critic="linear", actor="surface", critic_replay=20, critic_replay_batch=6),
-    "rls": dict(critic="linear", actor="surface", critic_rule="rls", critic_rls_p0=2.0, critic_rls_forget=0.99),  # noqa: E501
+    "linear-greedy": dict(critic="rbf", actor="greedy"),
+    "residual-cycles": dict(critic="rbf", actor="surface", critic_bellman="residual", critic_cycles=2, actor_cycles=3),  # noqa: E501
+    "replay": dict(critic="rbf", actor="surface", critic_replay=20, critic_replay_batch=6),
+    "rls": dict(critic="rbf", actor="surface", critic_rule="rls", critic_rls_p0=2.0, critic_rls_forget=0.99),  # noqa: E501
     "actor-loss-J-explore": dict(critic="mlp", actor="mlp", actor_loss="J", actor_explore=0.2),
-    "hold-on-failure-no-cost": dict(critic="linear", actor="linear", actor_update_on_failure=False, failure_cost=None),  # noqa: E501
-    "tanh-output": dict(critic="linear", actor="surface", output="tanh"),
-    "identity-gradient": dict(critic="linear", actor="linear", gradient="identity", lr_actor=0.3),
+    "hold-on-failure-no-cost": dict(critic="rbf", actor="linear", actor_update_on_failure=False, failure_cost=None),  # noqa: E501
+    "tanh-output": dict(critic="rbf", actor="surface", output="tanh"),
+    "identity-gradient": dict(critic="rbf", actor="linear", gradient="identity", lr_actor=0.3),
 }  # fmt: skip
 N, STEPS, SEED = 6, 60, 3
 HALF = [0.15, 0.5, 0.3, 0.5]

@@ -36,7 +36,7 @@ def test_a_step_learns_by_default_and_without_learning_records_the_critic_value_
     """``step(state)`` learns; ``learn=False`` (the untrained baseline) leaves the weights and records
     what a learning step records: ``J`` of the applied action with the state's weights, and no Bellman
     or action error."""
-    ctrl = controller("linear", "surface", n=3)
+    ctrl = controller("rbf", "surface", n=3)
     rule = rule_for(ctrl)
     state, _ = rule.step(rule.init_state())  # weights now differ from the modules' own
     assert not torch.equal(state["params"]["critic"]["W"], ctrl.critic.W.detach())
@@ -60,7 +60,7 @@ class NaNForLearner1(CartPole):
 
 
 def test_a_non_finite_next_state_fails_its_own_learner_and_leaves_the_others_states_alone():
-    ctrl = controller("linear", "surface", n=3)
+    ctrl = controller("rbf", "surface", n=3)
     rule = rule_for(ctrl, plant=NaNForLearner1())
     state = rule.init_state()
     new, rec = rule.step(state)
@@ -75,7 +75,7 @@ def test_a_non_finite_next_state_fails_its_own_learner_and_leaves_the_others_sta
 def test_the_rls_rule_records_the_critic_value_and_bellman_error_before_its_update(actor):
     """``critic_rule="rls"`` records ``J(x_n, u_n)`` and ``e_c`` (Eq. 15) with the weights the step
     starts from, as the gradient rule does; the greedy action of Eq. (14) scores with the critic."""
-    ctrl = controller("linear", actor, n=3)
+    ctrl = controller("rbf", actor, n=3)
     rule = rule_for(ctrl, critic_rule="rls", critic_rls_p0=2.0)
     x, u, x_next, U, failed = transitions()
     out = rule.update(rule.init_state(), x, u, x_next, U, failed)
@@ -92,7 +92,7 @@ def test_an_rls_learner_with_a_non_finite_update_is_marked_diverged_and_then_lef
     """As with the gradient rule: a learner whose RLS-TD step is not finite keeps its weights and is
     marked ``diverged``; a diverged learner gets no further update (weights and matrix ``P``); the other
     learners learn as if it were not there."""
-    ctrl = controller("linear", actor, n=3)
+    ctrl = controller("rbf", actor, n=3)
     rule = rule_for(ctrl, critic_rule="rls", critic_rls_p0=2.0, critic_rls_forget=0.9)
     x, u, x_next, U, failed = transitions()
     state = rule.init_state()
@@ -123,7 +123,7 @@ def test_exploration_flips_each_actuator_with_its_own_random_stream():
     """``explore``: each actuator's force is flipped with that probability, by one uniform number per
     (learner, actuator, step) from the project's counter-based RNG (actuator ``i``: stream
     ``STREAM_EXPLORE + 16 i``), so that the actuators explore independently."""
-    ctrl = random_controller("linear", "surface", n=4)  # Omega = {-10, 10} x {-20, 20}
+    ctrl = random_controller("rbf", "surface", n=4)  # Omega = {-10, 10} x {-20, 20}
     rule = rule_for(ctrl, plant=TwoInputCartPole(), actor_explore=0.4, lr_actor=0.0, lr_critic=0.0)
     state, flips = rule.init_state(), []
     ids = torch.arange(4)
@@ -156,7 +156,7 @@ def test_the_state_keeps_its_shapes_and_dtypes_from_step_to_step(settings):
     """``Trainer.load_state_dict`` accepts only the shapes and dtypes of a fresh state, and a compiled
     step (``dynamic=False``) is traced for one set of them: a float32 run's state after a step must have
     those of the state before its first step, and its record is float32 too."""
-    ctrl = controller("linear", "surface", n=3, dtype=torch.float32)
+    ctrl = controller("rbf", "surface", n=3, dtype=torch.float32)
     rule = rule_for(ctrl, dtype=torch.float32, **settings)
     state = rule.init_state()
     new, rec = rule.step(state)

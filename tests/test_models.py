@@ -7,7 +7,7 @@ import torch
 
 from slvsc_torch.control import ACTORS, CRITICS, FrozenController, OutputMap, SelfLearningController
 from slvsc_torch.control.batched import BatchedMLP
-from slvsc_torch.control.critic import LinearCritic, RawLinearCritic
+from slvsc_torch.control.critic import RawLinearCritic, RBFCritic
 from slvsc_torch.control.features import RBFGrid, action_product
 
 F = 10.0
@@ -19,7 +19,7 @@ def build_model(cls, n_learners, **available):
     return cls(n_learners, **{k: available[k] for k in names if k in available})
 
 
-def controller(critic="linear", actor="linear", n=3, seed=0, gradient="tanh", dtype=torch.float64, m=1):
+def controller(critic="rbf", actor="linear", n=3, seed=0, gradient="tanh", dtype=torch.float64, m=1):
     sizes = {"dim": 2, "state_dim": 4, "n_inputs": m, "centers": 7, "span": 3.0, "hidden": 6}
     c = build_model(CRITICS[critic], n, **sizes)
     a = None if actor == "greedy" else build_model(ACTORS[actor], n, **sizes)
@@ -38,7 +38,7 @@ def test_raw_linear_critic_has_the_same_minimizing_action_in_every_state():
 
 
 def test_linear_rbf_critic_can_prefer_different_actions_in_different_states():
-    ctrl = controller(critic="linear", actor="greedy", n=1)
+    ctrl = controller(critic="rbf", actor="greedy", n=1)
     K = ctrl.critic.features.n_features
     with torch.no_grad():
         ctrl.critic.W.zero_()
@@ -91,8 +91,8 @@ def test_selected_learner_gives_the_batched_models_numbers():
 
 
 def test_initial_weights_of_a_learner_do_not_depend_on_how_many_learners_run():
-    small = LinearCritic(3, 2)
-    big = LinearCritic(10, 2)
+    small = RBFCritic(3, 2)
+    big = RBFCritic(10, 2)
     small.init_parameters(7, torch.arange(3), 100, 0.1)
     big.init_parameters(7, torch.arange(10), 100, 0.1)
     assert torch.equal(small.W, big.W[:3])
@@ -103,7 +103,7 @@ def test_initial_weights_of_a_learner_do_not_depend_on_how_many_learners_run():
 
 @pytest.mark.parametrize("actor", sorted(ACTORS))
 def test_every_action_model_gives_one_switching_law_per_actuator(actor):
-    ctrl = controller(critic="linear", actor=actor, n=3, m=2)
+    ctrl = controller(critic="rbf", actor=actor, n=3, m=2)
     x = 0.3 * torch.randn(3, 5, 4, dtype=torch.float64)
     u = ctrl.act(x)
     assert u.shape == (3, 5, 2)
@@ -134,7 +134,7 @@ def test_greedy_action_scores_every_vertex_of_omega():
 SIZES = {"dim": 2, "state_dim": 4, "n_inputs": 2, "centers": 4, "span": 2.0, "hidden": 3}  # no defaults
 
 
-def random_controller(critic="linear", actor="surface", n=3):
+def random_controller(critic="rbf", actor="surface", n=3):
     c = build_model(CRITICS[critic], n, **SIZES)
     a = None if actor == "greedy" else build_model(ACTORS[actor], n, **SIZES)
     c.init_parameters(1, torch.arange(n), 100, 0.5)
@@ -144,7 +144,7 @@ def random_controller(critic="linear", actor="surface", n=3):
 
 
 @pytest.mark.parametrize(("critic", "actor"), [(c, "surface") for c in sorted(CRITICS)] + [
-    ("linear", a) for a in sorted(ACTORS) if a != "surface"
+    ("rbf", a) for a in sorted(ACTORS) if a != "surface"
 ])  # fmt: skip
 def test_a_selected_learner_is_rebuilt_from_the_models_description_with_the_same_numbers(critic, actor):
     """``select`` (and a checkpoint) rebuilds each model from its constructor arguments (``hparams``):
@@ -188,7 +188,7 @@ def test_batched_mlp_is_w2_tanh_w1_z_plus_b1_plus_b2_for_each_learner(in_dim, ou
 @pytest.mark.parametrize("actor", sorted(ACTORS))
 def test_each_actuator_has_its_own_switching_law(actor):
     """One output ``v_i`` per actuator, from weights of its own (Section 4.2 with m actuators)."""
-    ctrl = random_controller("linear", actor)
+    ctrl = random_controller("rbf", actor)
     x = 0.3 * torch.randn(3, 50, 4, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
     v = ctrl.pre_action(x)
     assert v.shape == (3, 50, 2)
@@ -263,3 +263,16 @@ def test_the_continuous_tanh_output_is_differentiated_as_itself_whatever_the_gra
         assert torch.allclose(u, F * torch.tanh(v)) and torch.allclose(
             g, F * (1 - torch.tanh(v.detach()) ** 2)
         )
+
+
+def test_the_old_critic_names_still_build_with_a_one_line_warning():
+    """``critic=linear`` (``LinearCritic``) and ``critic=linear_xu`` are the RBF critics' old names."""
+    from slvsc_torch.config import compose
+    from slvsc_torch.control.critic import LinearCritic, StateActionRBFCritic
+
+    with pytest.warns(FutureWarning, match="LinearCritic is now RBFCritic"):
+        old = LinearCritic(2, 2, centers=5)
+    assert isinstance(old, RBFCritic) and old.hparams == RBFCritic(2, 2, centers=5).hparams
+    for name, cls in (("linear", "LinearCritic"), ("linear_xu", "LinearXUCritic")):
+        assert compose([f"critic={name}"]).critic.model["_target_"].endswith(cls)
+    assert compose(["critic=rbf_xu"]).critic.model["_target_"].endswith(StateActionRBFCritic.__name__)

@@ -133,7 +133,7 @@ def test_evaluate_refuses_a_checkpoint_of_another_model_shape(run_dir, tmp_path)
         ([], "checkpoint=None"),
         (
             ["critic=mlp"],
-            "was trained with critic.model={'_target_': 'slvsc_torch.control.critic.LinearCritic'",
+            "was trained with critic.model={'_target_': 'slvsc_torch.control.critic.RBFCritic'",
         ),
         (["learners=5"], "learners=3"),
     ):

@@ -1,5 +1,4 @@
-# J = Wc . [psi(s/delta), psi(s/delta) u/F], psi: 9x9 Gaussian RBF grid on [-2.5, 2.5]^2 (linear in Wc).
-# Learning options (cycles, bellman, rule, replay, ...) are at their schema defaults (slvsc_torch/config.py).
+# Deprecated: critic=linear is critic=rbf (the RBF critic, linear in its weights); kept for one release.
 model:
   _target_: slvsc_torch.control.critic.LinearCritic
   centers: 9

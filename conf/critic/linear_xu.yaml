@@ -1,5 +1,5 @@
-# J = Wc . [psi(z), psi(z) u/F, x~ u/F]: the RBF critic plus state-times-action terms.
+# Deprecated: critic=linear_xu is critic=rbf_xu (StateActionRBFCritic); kept for one release.
 model:
-  _target_: slvsc_torch.control.critic.StateActionRBFCritic
+  _target_: slvsc_torch.control.critic.LinearXUCritic
   centers: 9
   span: 2.5

@@ -8,6 +8,10 @@ description (a checkpoint stores them beside the weights); ``n_learners`` comes 
 
 from __future__ import annotations
 
+import functools
+import warnings
+from typing import Any
+
 import torch
 from torch import nn
 
@@ -29,7 +33,7 @@ class LinearInWeights(LearnerModule):
         return (phi * per_learner(self.W, phi)).sum(-1)
 
 
-class LinearCritic(LinearInWeights):
+class RBFCritic(LinearInWeights):
     """Linear in its weights: ``J = Wc . [psi(z), psi(z) u/F]`` with ``psi`` Gaussian RBFs of ``z``.
 
     The product terms let ``dJ/du_i = Wc_{u_i} . psi(z) / F_i`` change sign across states, so the critic can
@@ -52,7 +56,7 @@ class LinearCritic(LinearInWeights):
 
 
 class StateActionRBFCritic(LinearInWeights):
-    """``LinearCritic`` plus action terms in the whole normalized state: ``J = Wc . [psi(z), psi(z) u/F,
+    """``RBFCritic`` plus action terms in the whole normalized state: ``J = Wc . [psi(z), psi(z) u/F,
     x~ u/F]``.
 
     ``z = s / delta`` mixes position and velocity in each sliding variable (Eq. 3); the extra ``x~ u``
@@ -128,7 +132,7 @@ class MLPCritic(LearnerModule):
     """A one-hidden-layer tanh network on ``(z, u/F)`` (the nonlinear option).
 
     ``head="action_product"`` feeds the network ``z`` only, with ``1 + m`` outputs ``(f, g_1, ..,
-    g_m)``, and ``J = f(z) + sum_i g_i(z) u_i/F_i``: the learned counterpart of ``LinearCritic``'s
+    g_m)``, and ``J = f(z) + sum_i g_i(z) u_i/F_i``: the learned counterpart of ``RBFCritic``'s
     ``[psi(z), psi(z) u/F]``. Over Omega (``u_i/F_i = +/-1``) it loses no generality, and the sign of
     ``dJ/du_i = g_i(z)`` can change from state to state however the hidden layer allows.
     ``symmetric=True`` ties ``J(z, u) = J(-z, -u)``, the plant's symmetry, by averaging the network
@@ -230,9 +234,28 @@ class SiWangCritic(LearnerModule):
 
 MLP_HEADS = ("joint", "action_product")
 
+
+def _renamed(old: str, new: str, base: Any) -> Any:
+    """``old``, kept for one release as ``new`` (configs and checkpoints that name it still load), with
+    a one-line warning when built."""
+
+    @functools.wraps(base.__init__)  # the same signature: the config passes the sizes it names
+    def __init__(self, *args, **kwargs):
+        warnings.warn(
+            f"{old} is now {new}; the old name goes in the next release", FutureWarning, stacklevel=2
+        )
+        base.__init__(self, *args, **kwargs)
+
+    return type(old, (base,), {"__init__": __init__, "__doc__": f"Deprecated: ``{new}``."})
+
+
+LinearCritic = _renamed("LinearCritic", "RBFCritic (critic=rbf)", RBFCritic)
+# conf/critic/linear_xu.yaml builds this name; conf/critic/rbf_xu.yaml builds StateActionRBFCritic
+LinearXUCritic = _renamed("LinearXUCritic", "StateActionRBFCritic (critic=rbf_xu)", StateActionRBFCritic)
+
 CRITICS = {
-    "linear": LinearCritic,
-    "linear_xu": StateActionRBFCritic,
+    "rbf": RBFCritic,
+    "rbf_xu": StateActionRBFCritic,
     "quadratic": QuadraticCritic,
     "raw": RawLinearCritic,
     "mlp": MLPCritic,
