@@ -6,7 +6,7 @@ one learner at a time, one step at a time, no batching. bench_learn.py times it 
 ``Trainer``) matches it step for step. It writes out the one-sample rule (one critic and one action
 step per sampling step, semi-gradient target, ``E_a = J^2 / 2``, constant step sizes, no noise,
 replay or RLS; ``check_settings`` refuses the rest) for one actuator and two coordinates (the
-cart-pole); the models are the library's ``LinearCritic``, ``RawLinearCritic`` and ``MLPCritic`` (its
+cart-pole); the models are the library's ``RBFCritic``, ``RawLinearCritic`` and ``MLPCritic`` (its
 ``joint`` head only, unsymmetrized) and ``LinearActor``, ``SurfaceActor``, ``RawLinearActor``,
 ``MLPActor`` (with biases and no skip term only) or greedy (none).
 """
@@ -38,7 +38,7 @@ class RBF(nn.Module):
 
 
 # the library's models the plain reference writes out, by class name
-PLAIN_CRITICS = {"LinearCritic": "linear", "RawLinearCritic": "raw", "MLPCritic": "mlp"}
+PLAIN_CRITICS = {"RBFCritic": "rbf", "RawLinearCritic": "raw", "MLPCritic": "mlp"}
 PLAIN_ACTORS = {
     "LinearActor": "linear",
     "SurfaceActor": "surface",
@@ -64,7 +64,7 @@ class PlainCritic(nn.Module):
     def __init__(self, c: SimpleNamespace) -> None:
         super().__init__()
         name = self.name = c.name
-        if name == "linear":  # J = W . [psi(z), psi(z) u/F]
+        if name == "rbf":  # J = W . [psi(z), psi(z) u/F]
             self.rbf = RBF(c.centers, c.span)
             self.out = nn.Linear(2 * c.centers**2, 1, bias=False)
         elif name == "raw":  # J = W . [x, u/F, 1]
@@ -72,12 +72,12 @@ class PlainCritic(nn.Module):
         elif name == "mlp":  # J = w2 . tanh(W1 (z, u/F) + b1) + b2
             self.out = nn.Sequential(nn.Linear(3, c.hidden), nn.Tanh(), nn.Linear(c.hidden, 1))
         else:
-            raise SystemExit(f"critic {name!r}: the plain reference has linear, raw and mlp")
+            raise SystemExit(f"critic {name!r}: the plain reference has rbf, raw and mlp")
         for p in self.parameters():
             nn.init.normal_(p, std=c.init_std)
 
     def forward(self, x: torch.Tensor, z: torch.Tensor, un: torch.Tensor) -> torch.Tensor:
-        if self.name == "linear":
+        if self.name == "rbf":
             psi = self.rbf(z)
             return self.out(torch.cat((psi, psi * un))).squeeze(-1)
         if self.name == "raw":
