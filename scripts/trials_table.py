@@ -2,7 +2,8 @@
 
     python scripts/trials_table.py                               # default, 7 conditions, 1000 learners
     python scripts/trials_table.py --methods default nonlinear --starts he --learners 1000
-    python scripts/trials_table.py --methods si_wang --learners 100 --conditions 0 1
+    python scripts/trials_table.py --methods grhdp --conditions 0 1 5
+    python scripts/trials_table.py --methods si_wang --learners 20 --conditions 0 --starts zero
 
 Each row runs ``python scripts/train.py protocol=trials <method> <condition> <starts>`` (printed in
 the table) in this process: every learner learns online, restarting after each failure, until one
@@ -40,6 +41,7 @@ CONDITIONS = [
 METHODS = {
     "default": [],
     "nonlinear": ["critic=mlp", "actor=mlp"],
+    "grhdp": ["rule=grhdp"],
     "si_wang": ["+experiment=si_wang"],
 }
 # starts (and restarts) for the cart-pole's state (theta, y, theta', y'): the plant's (theta within
