@@ -17,9 +17,9 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from slvsc_torch.cli import explicit_override_keys, fail
-from slvsc_torch.config import ConfigError, validate
+from slvsc_torch.config import ConfigError, check_compatible, merge_overrides, validate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
-from slvsc_torch.runner import check_compatible, evaluate_baseline, evaluate_checkpoint, merge_overrides
+from slvsc_torch.runner import evaluate_baseline, evaluate_checkpoint
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")

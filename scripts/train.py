@@ -23,9 +23,9 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from slvsc_torch.cli import check_parallel_threads, explicit_override_keys, fail, run_summary
-from slvsc_torch.config import ConfigError, validate
+from slvsc_torch.config import RESUMABLE, ConfigError, check_compatible, merge_overrides, validate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
-from slvsc_torch.runner import RESUMABLE, Interrupted, check_compatible, merge_overrides, train
+from slvsc_torch.runner import Interrupted, train
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")

@@ -19,6 +19,7 @@ import copy
 import dataclasses
 import importlib
 import inspect
+import json
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ from slvsc_torch.errors import at_least as _at_least
 from slvsc_torch.errors import non_negative as _non_negative
 from slvsc_torch.errors import one_of as _one_of
 from slvsc_torch.errors import positive as _positive
+from slvsc_torch.io.checkpoint import CheckpointError
 from slvsc_torch.learning.adhdp import ADHDPSettings, config_path
 
 RULE = ADHDPSettings()  # the learning rule's settings at their defaults: the schema's defaults below
@@ -479,6 +481,51 @@ def to_dict(cfg: Config) -> dict:
 
 
 register_configs()
+
+
+# --- continuing a run: the checkpoint's config and the user's overrides -------------------------
+# Fields that may differ between a checkpoint and the run that continues or evaluates it.
+RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "compile")
+SHAPE_FIELDS = ("plant._target_", "critic.model", "actor.model", "learners")
+
+
+def _get(d: dict, dotted: str):
+    for part in dotted.split("."):
+        d = d[part]
+    return d
+
+
+def check_compatible(saved: dict, wanted: dict, path: str, allowed=RESUMABLE) -> None:
+    """A checkpoint trained on another plant or model shape than ``wanted`` is one clear error."""
+    for key in SHAPE_FIELDS:
+        a, b = _get(saved, key), _get(wanted, key)
+        if a != b and key.split(".")[0] not in allowed:
+            raise CheckpointError(
+                f"checkpoint={path!r} was trained with {key}={a!r} but the config asks for {key}={b!r}"
+            )
+
+
+def merge_overrides(saved: dict, composed: dict, explicit: list[str], allowed=None) -> dict:
+    """The checkpoint's config with the user's explicit overrides (top-level keys or dotted paths)."""
+    merged = json.loads(json.dumps(saved))
+    for key in explicit:
+        head, _, rest = key.partition(".")
+        if head not in composed:
+            continue
+        if allowed is not None and head not in allowed and _get(saved, key) != _get(composed, key):
+            raise ConfigError(
+                f"{key}={_get(composed, key)!r} differs from the checkpoint's {_get(saved, key)!r}; "
+                f"only {list(allowed)} may change when continuing a run"
+            )
+        if not rest:
+            merged[head] = composed[head]
+        else:
+            node = merged
+            parts = key.split(".")
+            for p in parts[:-1]:
+                node = node[p]
+            node[parts[-1]] = _get(composed, key)
+    return merged
 
 
 # --- range rules (the others are in slvsc_torch/errors.py) ----------------------------------------

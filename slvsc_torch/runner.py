@@ -29,15 +29,21 @@ from slvsc_torch.build import (
     warm_in_background,
 )
 from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
-from slvsc_torch.config import Config, ConfigError, noise_of, to_dict
+from slvsc_torch.config import (
+    RESUMABLE,
+    Config,
+    ConfigError,
+    check_compatible,
+    merge_overrides,
+    noise_of,
+    to_dict,
+)
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.errors import first_line
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from slvsc_torch.learning.trainer import CHUNK
 
-# Fields that may differ between a checkpoint and the run that continues or evaluates it.
-RESUMABLE = ("resume", "learn_s", "eval", "log", "checkpoint", "device", "threads", "compile")
-SHAPE_FIELDS = ("plant._target_", "critic.model", "actor.model", "learners")
+__all__ = ["RESUMABLE", "Interrupted", "check_compatible", "merge_overrides", "train", "train_trials"]
 
 
 class Interrupted(Exception):
@@ -59,45 +65,6 @@ def _stop_on_signals(flag: dict):
     finally:
         for s, h in old.items():
             signal.signal(s, h)
-
-
-def _get(d: dict, dotted: str):
-    for part in dotted.split("."):
-        d = d[part]
-    return d
-
-
-def check_compatible(saved: dict, wanted: dict, path: str, allowed=RESUMABLE) -> None:
-    """A checkpoint trained on another plant or model shape than ``wanted`` is one clear error."""
-    for key in SHAPE_FIELDS:
-        a, b = _get(saved, key), _get(wanted, key)
-        if a != b and key.split(".")[0] not in allowed:
-            raise CheckpointError(
-                f"checkpoint={path!r} was trained with {key}={a!r} but the config asks for {key}={b!r}"
-            )
-
-
-def merge_overrides(saved: dict, composed: dict, explicit: list[str], allowed=None) -> dict:
-    """The checkpoint's config with the user's explicit overrides (top-level keys or dotted paths)."""
-    merged = json.loads(json.dumps(saved))
-    for key in explicit:
-        head, _, rest = key.partition(".")
-        if head not in composed:
-            continue
-        if allowed is not None and head not in allowed and _get(saved, key) != _get(composed, key):
-            raise ConfigError(
-                f"{key}={_get(composed, key)!r} differs from the checkpoint's {_get(saved, key)!r}; "
-                f"only {list(allowed)} may change when continuing a run"
-            )
-        if not rest:
-            merged[head] = composed[head]
-        else:
-            node = merged
-            parts = key.split(".")
-            for p in parts[:-1]:
-                node = node[p]
-            node[parts[-1]] = _get(composed, key)
-    return merged
 
 
 def _progress(cfg: Config, total: int, initial: int):
