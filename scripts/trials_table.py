@@ -49,8 +49,8 @@ METHODS = {
 # 0.1 deg/s here, cart at rest); Si and Wang's code (the zero state)
 STARTS = {
     "plant": [],
-    "he": ["plant.init_half_width=[0.0017453292519943296,0.0,0.0017453292519943296,0.0]"],
-    "zero": ["plant.init_half_width=[0.0,0.0,0.0,0.0]"],
+    "he": ["++plant.init_half_width=[0.0017453292519943296,0.0,0.0017453292519943296,0.0]"],
+    "zero": ["++plant.init_half_width=[0.0,0.0,0.0,0.0]"],
 }
 
 

@@ -106,3 +106,20 @@ def test_train_runs_the_trials_protocol_and_writes_its_metrics(tmp_path):
     for key in ("trials_mean", "trials_median", "plant_s_mean", "success_ci95"):
         assert key in saved
     assert metrics["learn_steps"] >= 100 and (tmp_path / "checkpoints" / "last.pt").exists()
+
+
+def test_every_row_of_the_trials_table_composes():
+    """Each method, condition and start of ``scripts/trials_table.py`` is a valid ``train.py`` config."""
+    import sys
+    from pathlib import Path
+
+    from slvsc_torch.config import compose
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import trials_table as tt
+
+    rows = [*tt.METHODS.values(), *(noise for _, noise, _, _ in tt.CONDITIONS), *tt.STARTS.values()]
+    for overrides in rows:  # each one once (they are independent groups of fields)
+        assert compose(["protocol=trials", *overrides]).protocol.name == "trials"
+    zero = compose(["protocol=trials", *tt.STARTS["zero"]])
+    assert zero.plant["init_half_width"] == [0.0, 0.0, 0.0, 0.0]
