@@ -14,6 +14,7 @@ def _inductor(name: str) -> int:
     return torch._dynamo.utils.counters["inductor"][name]
 
 
+@pytest.mark.slow  # compiles its own small graphs from cold on CI
 def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit(monkeypatch):
     # dynamo keeps one cache per code object and fullgraph=True makes a recompile past the limit an
     # error; every Trainer and evaluation builds its step from the same code, with other constants.
@@ -28,6 +29,7 @@ def test_a_process_may_compile_more_steps_than_dynamos_recompile_limit(monkeypat
     assert [o[0].item() for o in outputs] == [0.0, 1.0, 2.0]
 
 
+@pytest.mark.slow  # a compile of the default step from a cold cache (about 30 s on 2 cores)
 def test_another_seed_and_other_float_settings_reuse_the_compiled_graph():
     first = make_trainer("linear-surface", compile=True, seed=0)
     first.warm_up()

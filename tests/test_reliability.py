@@ -89,6 +89,7 @@ def test_sigterm_writes_a_final_checkpoint_exits_cleanly_and_resumes_bit_for_bit
     resume_and_compare(tmp_path, ckpt, reference)
 
 
+@pytest.mark.slow  # a subprocess run; the SIGTERM test above covers the resume in the default run
 def test_after_kill_9_resume_continues_from_the_last_periodic_checkpoint_bit_for_bit(tmp_path, reference):
     code, _, ckpt = start_and_kill(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
