@@ -339,34 +339,57 @@ class ADHDP(LearningRule):
                 h, pc, pa, state["P"], diverged, x, u, x_next, U_next, failed
             )
         else:
-            lr = self._rate(h, "critic", self._clock(state))
-            for cycle in range(st.critic_cycles):
+
+            def critic_loss(pc, cycle):
                 batch = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
-                grads, (J, e_c) = grad(self._critic_loss, has_aux=True)(pc, pa, h, *batch)
-                done = self._below(h, "critic_stop", e_c)
-                if done is not None and self.eager and bool(done.all()):
-                    break
-                pc, diverged = self._sgd(pc, grads, lr, diverged, done)
-            J, e_c = J[:, 0], e_c[:, 0]
+                return self._critic_loss(pc, pa, h, *batch)
+
+            pc, diverged, J, e_c = self._critic_cycles(state, pc, diverged, critic_loss)
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
-            lr = self._rate(h, "actor", self._clock(state))
-            for cycle in range(st.actor_cycles):
+
+            def actor_loss(pa, cycle):
                 bx = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)
-                bx = bx[0]
-                grads, J_a = grad(self._actor_loss, has_aux=True)(pa, pc, bx)
-                e_a = J_a[:, 0]
-                hold = None if st.actor_update_on_failure else failed
-                done = self._below(h, "actor_stop", J_a)
-                if done is not None:
-                    hold = done if hold is None else hold | done
-                    if self.eager and bool(hold.all()):
-                        break
-                pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
+                return self._actor_loss(pa, pc, bx[0])
+
+            pa, diverged, e_a = self._actor_cycles(state, pa, diverged, failed, actor_loss)
         out["params"] = {"critic": pc, "actor": pa}
         out["diverged"] = diverged
         out["stats"] = {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()}
         return out
+
+    def _critic_cycles(self, state, pc, diverged, loss):
+        """Eq. (16) ``critic_cycles`` times (Si and Wang's inner cycles): ``loss(pc, cycle)`` gives
+        ``(E_c, (J, e_c))``; a learner's cycles stop once its ``E_c`` is below ``critic_stop``.
+        Returns the new weights, ``diverged``, and ``J``, ``e_c`` of the last cycle, shape ``(N,)``."""
+        h = state["hyper"]
+        lr = self._rate(h, "critic", self._clock(state))
+        for cycle in range(self.settings.critic_cycles):
+            grads, (J, e_c) = grad(loss, has_aux=True)(pc, cycle)
+            done = self._below(h, "critic_stop", e_c)
+            if done is not None and self.eager and bool(done.all()):
+                break
+            pc, diverged = self._sgd(pc, grads, lr, diverged, done)
+        return pc, diverged, J[:, 0], e_c[:, 0]
+
+    def _actor_cycles(self, state, pa, diverged, failed, loss):
+        """Eq. (18) ``actor_cycles`` times: ``loss(pa, cycle)`` gives ``(E_a, J_a)``; a learner's cycles
+        stop below ``actor_stop``, and it is held on a failing step unless ``actor_update_on_failure``.
+        Returns the new weights, ``diverged`` and ``e_a`` of the last cycle, shape ``(N,)``."""
+        h, st = state["hyper"], self.settings
+        lr = self._rate(h, "actor", self._clock(state))
+        e_a = torch.zeros_like(failed, dtype=next(iter(pa.values())).dtype)
+        for cycle in range(st.actor_cycles):
+            grads, J_a = grad(loss, has_aux=True)(pa, cycle)
+            e_a = J_a[:, 0]
+            hold = None if st.actor_update_on_failure else failed
+            done = self._below(h, "actor_stop", J_a)
+            if done is not None:
+                hold = done if hold is None else hold | done
+                if self.eager and bool(hold.all()):
+                    break
+            pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
+        return pa, diverged, e_a
 
     def _rate(self, h, model: str, step: torch.Tensor) -> torch.Tensor:
         """The step size of sampling step ``step``: ``lr_<model>``, or its linear fall to

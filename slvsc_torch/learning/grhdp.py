@@ -105,36 +105,23 @@ class GrHDP(ADHDP):
     def update(self, state, x, u, x_next, U_next, failed) -> dict:
         """Critic (path 3), reference (path 2), action model (path 1), each ``*_cycles`` times, on one
         transition per learner; ``stats``: ``J``, ``e_c``, ``e_a`` before the updates."""
-        st, h = self.settings, state["hyper"]
+        h = state["hyper"]
         pc, pa, pr = (dict(state["params"][k]) for k in ("critic", "actor", "reference"))
         diverged = state["diverged"]
         batch = [t.unsqueeze(1) for t in (x, u, x_next, U_next, failed)]  # (N, 1, ...): one transition
-        lr = self._rate(h, "critic", self._clock(state))
-        for _ in range(st.critic_cycles):
-            grads, (J, e_c) = grad(self._grhdp_critic_loss, has_aux=True)(pc, pa, pr, h, *batch)
-            done = self._below(h, "critic_stop", e_c)
-            if done is not None and self.eager and bool(done.all()):
-                break
-            pc, diverged = self._sgd(pc, grads, lr, diverged, done)
+        pc, diverged, J, e_c = self._critic_cycles(
+            state, pc, diverged, lambda pc, cycle: self._grhdp_critic_loss(pc, pa, pr, h, *batch)
+        )
         for _ in range(self.reference_cycles):
             grads = grad(self._reference_loss)(pr, pc, pa, h, *batch)
             pr, diverged = self._sgd(pr, grads, h["lr_reference"], diverged, failed)
-        lr = self._rate(h, "actor", self._clock(state))
-        e_a = torch.zeros_like(e_c[:, 0])
-        for _ in range(st.actor_cycles):
-            grads, J_a = grad(self._grhdp_actor_loss, has_aux=True)(pa, pc, pr, batch[0])
-            e_a = J_a[:, 0]
-            hold = None if st.actor_update_on_failure else failed
-            done = self._below(h, "actor_stop", J_a)
-            if done is not None:
-                hold = done if hold is None else hold | done
-                if self.eager and bool(hold.all()):
-                    break
-            pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
+        pa, diverged, e_a = self._actor_cycles(
+            state, pa, diverged, failed, lambda pa, cycle: self._grhdp_actor_loss(pa, pc, pr, batch[0])
+        )
         return {
             "params": {"critic": pc, "actor": pa, "reference": pr},
             "diverged": diverged,
-            "stats": {"J": J[:, 0].detach(), "e_c": e_c[:, 0].detach(), "e_a": e_a.detach()},
+            "stats": {"J": J.detach(), "e_c": e_c.detach(), "e_a": e_a.detach()},
         }
 
     def _next(self, pc, pa, pr, x_next):
