@@ -104,13 +104,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     ckpt_path = out_dir / "checkpoints" / "last.pt"
-    torch.set_num_threads(cfg.threads)
-    if cfg.device == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
-    plant = build_plant(cfg)
-    controller = build_controller(cfg, plant)
-    if cfg.init_from and not cfg.resume:
-        warm_start(controller, cfg.init_from)
+    plant, controller = _set_up(cfg)
     n_steps = int(round(cfg.learn_s / plant.tau))
     resume = cfg.resume or ""  # "": a fresh run
     data = load_checkpoint(resume, map_location=cfg.device) if resume else None
@@ -146,18 +140,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
 
     def checkpoint(learn_wall_s: float) -> None:
         save_checkpoint(
-            ckpt_path,
-            {
-                "config": to_dict(cfg),
-                "trainer": trainer.state_dict(),
-                "controller": trainer.write_back().state_dict(),
-                "models": describe(controller),
-                "step": trainer.step_count,
-                "trajectory": trajectory[: trainer.step_count + 1].cpu(),
-                "learn_wall_s": learn_wall_s,
-                "torch_rng": torch.get_rng_state(),
-                "compiled": trainer.compiled,
-            },
+            ckpt_path, _checkpoint_data(cfg, trainer, trajectory[: trainer.step_count + 1], learn_wall_s)
         )
 
     flag: dict = {}
@@ -198,16 +181,9 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     loop_wall = learn_wall - wall_before
     metrics = {
         **result.summary(),
-        "failures_mean": float(trainer.failures.double().mean()),
-        "learn_steps": learn_steps,
-        "wall_s": time.perf_counter() - t_start,
+        **_learning_metrics(cfg, trainer, t_start, learn_wall, run_steps, loop_wall),
         "compile_s": trainer.compile_s + result.compile_s,  # learning's and evaluation's
-        "learn_wall_s": learn_wall,
         "eval_wall_s": eval_wall - result.compile_s,
-        "learner_steps_per_s": cfg.learners * run_steps / loop_wall if loop_wall > 0 else 0.0,
-        "compiled": trainer.compiled,
-        "diverged": int(trainer.diverged.sum()),
-        "seed": cfg.seed,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     from slvsc_torch.io.plots import save_states_png, states_figure  # matplotlib: only where drawn
@@ -216,10 +192,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     if logger:
         fig = states_figure(figure_traj.cpu(), plant, cfg.learn_s)
         logger.log_figure("figures/states", fig, learn_steps)
-        logger.log_hparams(
-            _flat_hparams(to_dict(cfg)),
-            {f"final/{k}": _scalar(v) for k, v in metrics.items() if _scalar(v) is not None},
-        )
+        _log_hparams(logger, cfg, metrics)
         logger.close()
     return metrics
 
@@ -233,14 +206,8 @@ def train_trials(cfg: Config, out_dir: str | Path) -> dict:
 
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
-    torch.set_num_threads(cfg.threads)
-    if cfg.device == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
     p = cfg.protocol
-    plant = build_plant(cfg)
-    controller = build_controller(cfg, plant)
-    if cfg.init_from:
-        warm_start(controller, cfg.init_from)
+    plant, controller = _set_up(cfg)  # (a trials run never resumes: the config refuses it)
     # no cap: a learner is done after at most max_trials trials of fewer than balance_steps each
     max_steps = p.max_trials * p.balance_steps if p.max_s is None else int(round(p.max_s / plant.tau))
     compiled = use_compile(cfg, cfg.learners * p.balance_steps)
@@ -253,17 +220,7 @@ def train_trials(cfg: Config, out_dir: str | Path) -> dict:
                             max_steps=max_steps, chunk=CHUNK, stop=lambda: "signum" in flag)  # fmt: skip
     learn_wall = time.perf_counter() - t0
     save_checkpoint(
-        out_dir / "checkpoints" / "last.pt",
-        {
-            "config": to_dict(cfg),
-            "trainer": trainer.state_dict(),
-            "controller": trainer.write_back().state_dict(),
-            "models": describe(controller),
-            "step": trainer.step_count,
-            "trajectory": trainer.x[:1].cpu(),
-            "learn_wall_s": learn_wall,
-            "compiled": trainer.compiled,
-        },
+        out_dir / "checkpoints" / "last.pt", _checkpoint_data(cfg, trainer, trainer.x[:1], learn_wall)
     )
     if "signum" in flag:
         raise Interrupted(flag["signum"])
@@ -272,27 +229,67 @@ def train_trials(cfg: Config, out_dir: str | Path) -> dict:
         "protocol": "trials",
         "balance_steps": p.balance_steps,
         "max_trials": p.max_trials,
-        "failures_mean": float(trainer.failures.double().mean()),
-        "learn_steps": trainer.step_count,
-        "wall_s": time.perf_counter() - t_start,
+        **_learning_metrics(cfg, trainer, t_start, learn_wall, trainer.step_count, learn_wall),
         "compile_s": trainer.compile_s,
-        "learn_wall_s": learn_wall,
-        "learner_steps_per_s": cfg.learners * trainer.step_count / learn_wall if learn_wall > 0 else 0.0,
-        "compiled": trainer.compiled,
-        "diverged": int(trainer.diverged.sum()),
-        "seed": cfg.seed,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
     if cfg.log.tensorboard:
         from slvsc_torch.io.tensorboard import TensorBoardLogger
 
         logger = TensorBoardLogger(out_dir / "tensorboard")
-        logger.log_hparams(
-            _flat_hparams(to_dict(cfg)),
-            {f"final/{k}": _scalar(v) for k, v in metrics.items() if _scalar(v) is not None},
-        )
+        _log_hparams(logger, cfg, metrics)
         logger.close()
     return metrics
+
+
+def _set_up(cfg: Config):
+    """Threads, the device check, the plant and the controller (warm-started by ``init_from``)."""
+    torch.set_num_threads(cfg.threads)
+    if cfg.device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device='cuda' is not available on this machine; allowed here: ['cpu']")
+    plant = build_plant(cfg)
+    controller = build_controller(cfg, plant)
+    if cfg.init_from and not cfg.resume:
+        warm_start(controller, cfg.init_from)
+    return plant, controller
+
+
+def _checkpoint_data(cfg: Config, trainer, trajectory: torch.Tensor, learn_wall_s: float) -> dict:
+    """What ``checkpoints/last.pt`` holds: config, trainer state, weights, models, learner 0's path."""
+    return {
+        "config": to_dict(cfg),
+        "trainer": trainer.state_dict(),
+        "controller": trainer.write_back().state_dict(),
+        "models": describe(trainer.controller),
+        "step": trainer.step_count,
+        "trajectory": trajectory.cpu(),
+        "learn_wall_s": learn_wall_s,
+        "torch_rng": torch.get_rng_state(),
+        "compiled": trainer.compiled,
+    }
+
+
+def _learning_metrics(
+    cfg: Config, trainer, t_start: float, learn_wall: float, steps: int, wall: float
+) -> dict:
+    """The metrics of the learning both protocols report (``steps`` run in ``wall`` seconds)."""
+    return {
+        "failures_mean": float(trainer.failures.double().mean()),
+        "learn_steps": trainer.step_count,
+        "wall_s": time.perf_counter() - t_start,
+        "learn_wall_s": learn_wall,
+        "learner_steps_per_s": cfg.learners * steps / wall if wall > 0 else 0.0,
+        "compiled": trainer.compiled,
+        "diverged": int(trainer.diverged.sum()),
+        "seed": cfg.seed,
+    }
+
+
+def _log_hparams(logger, cfg: Config, metrics: dict) -> None:
+    logger.log_hparams(
+        _flat_hparams(to_dict(cfg)),
+        {f"final/{k}": _scalar(v) for k, v in metrics.items() if _scalar(v) is not None},
+    )
 
 
 def _scalar(v):
