@@ -20,8 +20,10 @@ The model-based baselines (``--baselines``: names in ``conf/controller/``) are d
 nominal plant and evaluated on the true one. Every evaluation is the protocol of the config
 (``eval.*``) at the same seed. The table is printed as markdown, one row per true plant (success with
 its 95% interval; for the learning ways, the mean failures while learning after the slash), and the
-rows are also written as JSON lines to ``--out``. Runs are eager (``compile=never``) unless overridden:
-a plant parameter is a constant of a compiled graph, so every true plant would compile from cold.
+rows are also written as JSON lines to ``--out``. Runs are compiled (``compile=always``) unless
+overridden: the plant's physical parameters are tensors of the learning and evaluation state
+(``EulerLagrangePlant.with_parameters``), not constants of the graph, so every true plant runs the
+nominal plant's graphs, compiled once and then served from inductor's cache.
 """
 
 from __future__ import annotations
@@ -48,14 +50,15 @@ NOT_MODEL = ("tau", "g")  # the sampling period and gravity are not model error
 
 
 def physical_parameters(entry: dict) -> dict[str, float]:
-    """The plant's float constructor arguments (masses, lengths, inertias, friction) and their values."""
+    """The plant's physical parameters (``parameter_names``: masses, lengths, inertias, friction) but
+    gravity, and their values in ``entry``."""
     cls = target_class("plant", entry)
-    out = {}
-    for name, p in inspect.signature(cls).parameters.items():
-        if name in NOT_MODEL or not isinstance(p.default, float):
-            continue
-        out[name] = float(entry.get(name, p.default))
-    return out
+    defaults = inspect.signature(cls).parameters
+    return {
+        name: float(entry.get(name, defaults[name].default))
+        for name in cls.parameter_names()
+        if name not in NOT_MODEL
+    }
 
 
 def cell(metrics: dict, failures: bool) -> str:
@@ -92,7 +95,7 @@ def run(args) -> None:
         raise ConfigError(f"--changes {args.changes} is not allowed; each must be > -1 (a fraction)")
     if args.random < 0:
         raise ConfigError(f"--random {args.random} is not allowed; it must be >= 0")
-    base = ["compile=never", "log.tensorboard=false", "log.progress=false", *args.overrides]
+    base = ["compile=always", "log.tensorboard=false", "log.progress=false", *args.overrides]
     nominal = compose(base)
     params = physical_parameters(nominal.plant)
     wanted = args.params if args.params is not None else [p for p, v in params.items() if v != 0.0]
@@ -141,7 +144,7 @@ def run(args) -> None:
             cells.append(cell(m, way != "frozen"))
         true_plant = build_plant(cfg)
         for name, ctrl in baselines.items():
-            m = run_evaluation(cfg, true_plant, ctrl, compile=False).summary()
+            m = run_evaluation(cfg, true_plant, ctrl).summary()
             result[name] = m
             cells.append(cell(m, False))
         print(f"| {label} | " + " | ".join(cells) + " |", flush=True)

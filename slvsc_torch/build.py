@@ -43,9 +43,9 @@ def use_compile(cfg: Config, learner_steps: int) -> bool:
     return cfg.compile == "always"
 
 
-# fields that enter the compiled graphs as tensors or not at all: runs that differ only in them share
-# their graphs (whether a threshold or the failure cost is set, and whether exploration is on, change
-# a graph, and stay in the key)
+# fields that enter the compiled graphs as tensors or not at all: runs that differ only in them, or in
+# the plant's physical parameters, share their graphs (whether a threshold or the failure cost is set,
+# and whether exploration is on, change a graph, and stay in the key)
 _VALUES = ("seed", "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "learn_s",
            "resume", "init_from", "compile", "log", "checkpoint", "protocol")  # fmt: skip
 _SET_OR_NOT = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"))
@@ -61,6 +61,10 @@ def graph_key(cfg: Config) -> dict:
     d["actor"]["explore"] = d["actor"]["explore"] > 0
     d["noise"] = sorted(k for k, v in d["noise"].items() if v)
     d["eval"] = {"episodes": d["eval"]["episodes"], "half_width": d["eval"]["half_width"]}
+    plant = target_class("plant", cfg.plant)
+    if issubclass(plant, EulerLagrangePlant):  # the physical parameters are tensors of the state
+        for name in plant.parameter_names():
+            d["plant"].pop(name, None)
     return d
 
 

@@ -101,11 +101,11 @@ def test_the_compiled_marker_is_shared_by_runs_whose_graphs_are_the_same_and_onl
         return compiled_marker(graph_key(small_config(**kw)))
 
     same = [marker(seed=5, gamma=0.9, lr_critic=0.1, learn_s=3.0), marker(**{"eval.episode_s": 2.0}),
-            marker(**{"actor.explore": 0.2, "failure.cost": 3.0})]  # fmt: skip
+            marker(**{"actor.explore": 0.2, "failure.cost": 3.0}), marker(**{"plant.m_c": 2.0})]  # fmt: skip
     assert all(m == marker() for m in same)
     other = [marker(learners=5), marker(dtype="float64"), marker(**{"critic.model.centers": 5}),
              marker(**{"noise.sensor_uniform": 0.05}), marker(**{"actor.explore": 0.0}),
-             marker(**{"eval.episodes": 3}), marker(**{"plant.m_c": 2.0}), marker(learning=False),
+             marker(**{"eval.episodes": 3}), marker(**{"plant.equations": "printed"}), marker(learning=False),
              marker(**{"critic.stop": 0.0})]  # fmt: skip
     assert len({*other, marker()}) == len(other) + 1
 

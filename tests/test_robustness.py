@@ -17,6 +17,7 @@ import robustness  # noqa: E402
 from robustness import physical_parameters  # noqa: E402
 
 TINY = [
+    "compile=never",  # the script compiles by default; a cold compile here would cost a minute
     "plant=pendulum",
     "learners=16",
     "learn_s=1.0",

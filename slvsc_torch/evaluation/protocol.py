@@ -93,10 +93,13 @@ def evaluate(
     seed_t = torch.tensor(seed, dtype=torch.long, device=device)
     settle_t = torch.tensor(settle, device=device)
 
-    def step(x, failed, max_abs, k, settle, level):
+    # the plant's parameters too (EulerLagrangePlant.with_parameters): one graph for every true plant
+    params = plant.parameter_tensors(device)
+
+    def step(x, failed, max_abs, k, settle, level, true_plant):
         # one noise draw per (learner, episode, step, component)
         draw = NoiseDraw(level, seed_t, learner, k * episodes + episode, "eval") if level else None
-        t = closed_loop_step(plant, controller.act, x, limits, draw)
+        t = closed_loop_step(true_plant, controller.act, x, limits, draw)
         x_next = t.x_next
         newly = t.failed & ~failed
         failed = failed | newly
@@ -106,15 +109,17 @@ def evaluate(
         max_abs = torch.where(k >= settle, torch.maximum(max_abs, q), max_abs)
         return x, failed, max_abs
 
-    def steps_from(x, failed, max_abs, k, end, settle, level):
+    def steps_from(x, failed, max_abs, k, end, settle, level, params):
         """Steps ``k + 1 .. end``, in a ``while_loop`` when compiled: one call, not one per step."""
+        true_plant = plant.with_parameters(params)
         if not compile:
             for i in range(int(k) + 1, int(end) + 1):
-                x, failed, max_abs = step(x, failed, max_abs, torch.tensor(i, device=device), settle, level)
+                i_t = torch.tensor(i, device=device)
+                x, failed, max_abs = step(x, failed, max_abs, i_t, settle, level, true_plant)
             return x, failed, max_abs
 
         def body(i, x, failed, max_abs):
-            return (i + 1, *step(x, failed, max_abs, i + 1, settle, level))
+            return (i + 1, *step(x, failed, max_abs, i + 1, settle, level, true_plant))
 
         return while_loop(lambda i, *_: i < end, body, (k.clone(), x, failed, max_abs))[1:]
 
@@ -125,14 +130,15 @@ def evaluate(
     compile_s = 0.0
     if compile:  # the first call compiles; with no steps to run, it is all compile
         t0 = time.perf_counter()
-        zero = torch.tensor(0, device=device)
-        x, failed, max_abs = run(x, failed, max_abs, zero, zero, settle_t, level)
+        # two tensors, not one twice: an aliased pair would be traced as a graph of its own
+        k0, end0 = torch.tensor(0, device=device), torch.tensor(0, device=device)
+        x, failed, max_abs = run(x, failed, max_abs, k0, end0, settle_t, level, params)
         compile_s = time.perf_counter() - t0
     per_call = 1 if record else EVAL_CHUNK
     for k in range(0, steps, per_call):
         end = min(k + per_call, steps)
         kt, et = torch.tensor(k, device=device), torch.tensor(end, device=device)
-        x, failed, max_abs = run(x, failed, max_abs, kt, et, settle_t, level)
+        x, failed, max_abs = run(x, failed, max_abs, kt, et, settle_t, level, params)
         if record:
             traj.append(x[0, 0].clone())
     success = ~failed.any(-1) & (max_abs <= band).all(-1).all(-1)

@@ -226,6 +226,8 @@ class ADHDP(LearningRule):
         state: State = {
             "seed": seed,
             "hyper": {k: torch.tensor(v, dtype=torch.float64, device=self.device) for k, v in hyper.items()},
+            # the plant's physical parameters, likewise: a model-error sweep runs one compiled graph
+            "plant": self.plant.parameter_tensors(self.device),
             "x": x,
             "step": zero,
             "failures": torch.zeros(n, dtype=torch.long, device=self.device),
@@ -284,7 +286,8 @@ class ADHDP(LearningRule):
             def flip(u):
                 return torch.where(self._explore_draw(seed, step, u) < explore.to(u.dtype), -u, u)
 
-        t = closed_loop_step(self.plant, lambda y: ctrl.act(y, params), x, self.limits, draw, flip)
+        plant = self.plant.with_parameters(state["plant"])
+        t = closed_loop_step(plant, lambda y: ctrl.act(y, params), x, self.limits, draw, flip)
         y, u, failed = t.y, t.u, t.failed
         x_next = torch.where(t.x_next.isfinite().all(-1, keepdim=True), t.x_next, x)  # never into the weights
         y_next = x_next

@@ -163,5 +163,7 @@ class Trainer:
                 raise RuntimeError(f"{key}: shape {tuple(new.shape)} where {tuple(ref.shape)} is expected")
             return new.to(device=device, dtype=ref.dtype)
 
+        if "plant" not in state and "plant" in self.state:  # saved before the plant's parameters
+            state = {**state, "plant": self.state["plant"]}  # joined the state: the config's plant
         self.state = move(self.state, state, "state")
         self.write_back()

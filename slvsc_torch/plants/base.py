@@ -7,11 +7,22 @@ no Python loop over the batch, differentiable end to end (back-propagation throu
 The feasible set Omega of Eq. (7) is expressed by an input map ``u = B a``: the paper's cart-pole of
 Eq. (22) uses ``B = [1, 1]^T`` (one force F on both rows), and an unactuated joint (the paper's
 ``u1 = 0`` example) is a zero row of ``B``.
+
+Physical parameters (masses, lengths, inertias, gravity, friction: every float argument of a plant's
+constructor but ``tau``) can be bound as tensors: ``plant.with_parameters(plant.parameter_tensors())``
+is a copy whose parameters, and the constants a plant ``derive``s from them, are 0-dim float64
+tensors. The learning and evaluation steps read the plant that way, from tensors of their state, so
+a compiled graph does not hold a plant's numbers as constants and one graph serves every true plant
+of a model-error sweep (``scripts/robustness.py``).
 """
 
 from __future__ import annotations
 
+import copy
+import inspect
 import math
+from collections.abc import Mapping
+from typing import Self
 
 import torch
 
@@ -21,6 +32,12 @@ from slvsc_torch.plants.integrators import get_integrator
 def out_of_bounds(x: torch.Tensor, limits: torch.Tensor) -> torch.Tensor:
     """A trial has failed: any ``|x_i| > limit_i``, or a non-finite state (a numerical fault)."""
     return ((x.abs() > limits.to(x.dtype)) | ~x.isfinite()).any(-1)
+
+
+def constant_like(like: torch.Tensor, value: float | torch.Tensor) -> torch.Tensor:
+    """``value`` at every element of ``like`` (its shape, dtype and device); unlike ``torch.full_like``
+    it takes a 0-dim tensor (a bound physical parameter) without reading its value out of a graph."""
+    return torch.zeros_like(like) + value
 
 
 class EulerLagrangePlant:
@@ -82,6 +99,37 @@ class EulerLagrangePlant:
         for name, value in given.items():
             if value is not None:
                 setattr(self, name, tuple(value))
+
+    # --- physical parameters, as numbers or as tensors ------------------------------------------
+    @classmethod
+    def parameter_names(cls) -> tuple[str, ...]:
+        """The physical parameters: the constructor's float arguments but ``tau``, in its order."""
+        sig = inspect.signature(cls)
+        return tuple(
+            name for name, p in sig.parameters.items() if name != "tau" and isinstance(p.default, float)
+        )
+
+    def parameter_tensors(self, device: torch.device | str | None = None) -> dict[str, torch.Tensor]:
+        """The physical parameters' values as 0-dim float64 tensors (those held under their own name)."""
+        return {
+            name: torch.tensor(float(getattr(self, name)), dtype=torch.float64, device=device)
+            for name in self.parameter_names()
+            if isinstance(getattr(self, name, None), float)
+        }
+
+    def with_parameters(self, values: Mapping[str, torch.Tensor]) -> Self:
+        """A copy whose parameters are ``values`` (0-dim tensors) and whose derived constants are
+        recomputed from them (``derive``); traceable, so a compiled step takes it from its inputs. No
+        range check: the values are the constructor's, which checked them."""
+        new = copy.copy(self)
+        for name, value in values.items():
+            setattr(new, name, value)
+        new.derive()
+        return new
+
+    def derive(self) -> None:
+        """Set the constants computed from the parameters (a subclass with any overrides this and
+        calls it from its constructor), so that ``with_parameters`` recomputes them from tensors."""
 
     def check_spec(self) -> None:
         """One ``ValueError`` line for a spec entry of the wrong length or value."""

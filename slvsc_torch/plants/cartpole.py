@@ -29,7 +29,7 @@ import math
 
 import torch
 
-from slvsc_torch.plants.base import EulerLagrangePlant
+from slvsc_torch.plants.base import EulerLagrangePlant, constant_like
 
 EQUATIONS = ("barto", "printed", "florian")
 
@@ -83,9 +83,12 @@ class CartPole(EulerLagrangePlant):
         self.g, self.m_c, self.m, self.l = float(g), float(m_c), float(m), float(l)
         self.mu_c, self.mu_p = float(mu_c), float(mu_p)
         self.equations = equations
+        self.derive()
+        self.check_spec()
+
+    def derive(self) -> None:
         self.total_mass = self.m_c + self.m
         self.ml = self.m * self.l
-        self.check_spec()
 
     @property
     def force_mag(self) -> float:
@@ -157,7 +160,7 @@ class CartPole(EulerLagrangePlant):
             "A4": torch.where(
                 y_dot == 0, torch.zeros_like(y_dot), -self.mu_c * torch.sign(y_dot) / safe_y_dot
             ),
-            "A5": torch.full_like(theta, M),
+            "A5": constant_like(theta, M),
             "A6": ml * theta_dot * sin,
             "A7": -ml * cos,
         }
@@ -171,9 +174,9 @@ class CartPole(EulerLagrangePlant):
             d11, d22 = A["A1"], A["A1"] * A["A5"] / (A["A1"] + A["A7"])
             zero = torch.zeros_like(d11)
             return _matrix(d11, zero, zero, d22)
-        d11 = torch.full_like(theta, 4.0 / 3.0 * self.m * self.l**2)
+        d11 = constant_like(theta, 4.0 / 3.0 * self.m * self.l**2)
         d12 = self.ml * cos
-        d22 = torch.full_like(theta, self.total_mass)
+        d22 = constant_like(theta, self.total_mass)
         return _matrix(d11, d12, d12, d22)
 
     def coriolis_matrix(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
@@ -191,7 +194,7 @@ class CartPole(EulerLagrangePlant):
         safe_y_dot = torch.where(y_dot == 0, torch.ones_like(y_dot), y_dot)
         c22 = torch.where(y_dot == 0, torch.zeros_like(y_dot), self.mu_c * torch.sign(y_dot) / safe_y_dot)
         return _matrix(
-            torch.full_like(theta, self.mu_p),
+            constant_like(theta, self.mu_p),
             torch.zeros_like(theta),
             -self.ml * theta_dot * torch.sin(theta),
             c22,

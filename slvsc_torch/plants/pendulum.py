@@ -18,7 +18,7 @@ import math
 
 import torch
 
-from slvsc_torch.plants.base import EulerLagrangePlant
+from slvsc_torch.plants.base import EulerLagrangePlant, constant_like
 
 
 class Pendulum(EulerLagrangePlant):
@@ -56,10 +56,10 @@ class Pendulum(EulerLagrangePlant):
         return torch.ones(1, 1, dtype=torch.float64)
 
     def mass_matrix(self, q: torch.Tensor) -> torch.Tensor:
-        return torch.full((*q.shape, 1), self.m * self.l**2 / 3.0, dtype=q.dtype, device=q.device)
+        return constant_like(q.unsqueeze(-1), self.m * self.l**2 / 3.0)
 
     def coriolis_matrix(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
-        return torch.full((*qd.shape, 1), self.b, dtype=qd.dtype, device=qd.device)
+        return constant_like(qd.unsqueeze(-1), self.b)
 
     def potential_forces(self, q: torch.Tensor) -> torch.Tensor:
         return -0.5 * self.m * self.g * self.l * torch.sin(q)

@@ -49,7 +49,7 @@ import math
 
 import torch
 
-from slvsc_torch.plants.base import EulerLagrangePlant
+from slvsc_torch.plants.base import EulerLagrangePlant, constant_like
 
 MOTOR_GAIN = 24.7125  # N per volt (Eltohamy and Kuo 1998, as He, Ni and Fu list it)
 MAX_VOLTAGE = 30.0  # V
@@ -119,13 +119,16 @@ class TripleLinkCartPole(EulerLagrangePlant):
         self.l1, self.l2, self.l3 = float(l1), float(l2), float(l3)
         self.I1, self.I2, self.I3, self.g = float(I1), float(I2), float(I3), float(g)
         self.cart_friction, self.joint_friction = float(cart_friction), float(joint_friction)
+        self.derive()
+        self.check_spec()
+
+    def derive(self) -> None:
         m1, m2, m3, L1, L2 = self.m1, self.m2, self.m3, self.L1, self.L2
         self.total_mass = self.M + m1 + m2 + m3
         self.h = (m1 * self.l1 + (m2 + m3) * L1, m2 * self.l2 + m3 * L2, m3 * self.l3)
         self.J = (self.I1 + m1 * self.l1**2 + (m2 + m3) * L1**2, self.I2 + m2 * self.l2**2 + m3 * L2**2,
                   self.I3 + m3 * self.l3**2)  # fmt: skip
         self.a12, self.a13, self.a23 = self.h[1] * L1, self.h[2] * L1, self.h[2] * L2
-        self.check_spec()
 
     @property
     def input_matrix(self) -> torch.Tensor:
@@ -142,8 +145,8 @@ class TripleLinkCartPole(EulerLagrangePlant):
         (h1, h2, h3), (J1, J2, J3) = self.h, self.J
         d01, d02, d03 = h1 * torch.cos(t1), h2 * torch.cos(t2), h3 * torch.cos(t3)
         d12, d13, d23 = self.a12 * torch.cos(t12), self.a13 * torch.cos(t13), self.a23 * torch.cos(t23)
-        d00 = torch.full_like(t1, self.total_mass)
-        d11, d22, d33 = (torch.full_like(t1, J) for J in (J1, J2, J3))
+        d00 = constant_like(t1, self.total_mass)
+        d11, d22, d33 = (constant_like(t1, J) for J in (J1, J2, J3))
         rows = [[d00, d01, d02, d03], [d01, d11, d12, d13], [d02, d12, d22, d23], [d03, d13, d23, d33]]
         return _matrix(rows)
 

@@ -35,7 +35,7 @@ from collections.abc import Sequence
 
 import torch
 
-from slvsc_torch.plants.base import EulerLagrangePlant
+from slvsc_torch.plants.base import EulerLagrangePlant, constant_like
 
 DEFAULT_TARGET = (math.pi / 4, -math.pi / 2)
 
@@ -112,13 +112,13 @@ class TwoLinkArm(EulerLagrangePlant):
         c2 = torch.cos(self.configuration(q)[..., 1])
         d11 = self.m1 * self.lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + self.I1 + I2
         d12 = m2 * (lc2**2 + l1 * lc2 * c2) + I2
-        d22 = torch.full_like(c2, m2 * lc2**2 + I2)
+        d22 = constant_like(c2, m2 * lc2**2 + I2)
         return torch.stack((torch.stack((d11, d12), -1), torch.stack((d12, d22), -1)), -2)
 
     def coriolis_matrix(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
         h = -self.m2 * self.l1 * self.lc2 * torch.sin(self.configuration(q)[..., 1])
         qd1, qd2 = qd[..., 0], qd[..., 1]
-        b = torch.full_like(h, self.b)
+        b = constant_like(h, self.b)
         row1 = torch.stack((h * qd2 + b, h * (qd1 + qd2)), -1)
         row2 = torch.stack((-h * qd1, b), -1)
         return torch.stack((row1, row2), -2)
