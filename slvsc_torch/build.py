@@ -131,7 +131,14 @@ def build_rule(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningC
 def build_trainer(
     cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController, compile: bool = False
 ) -> Trainer:
-    return Trainer(build_rule(cfg, plant, controller), compile=compile)
+    return Trainer(build_rule(cfg, plant, controller), compile=compile, share=share_key(cfg))
+
+
+def share_key(cfg: Config) -> str:
+    """``compile_step``'s key for ``cfg``'s steps: runs whose graphs are the same share one trace."""
+    import json
+
+    return json.dumps(graph_key(cfg), sort_keys=True, default=str)
 
 
 def run_evaluation(
@@ -160,6 +167,7 @@ def run_evaluation(
         record=record,
         compile=compile,
         noise=noise_of(cfg),
+        share=(share_key(cfg), type(controller).__name__),
     )
 
 

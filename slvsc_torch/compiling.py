@@ -7,6 +7,14 @@ builds its step as a closure of the same code, so the ninth one in a process wou
 whose cache lives and dies with it; inductor's on-disk cache still makes a second compile of the same
 graph take about a second instead of tens.
 
+Steps that callers say are alike (``share``: the same key, e.g. the config's ``build.graph_key``)
+compile copies with one code object instead, so a later step finds the earlier one's graphs in
+dynamo's cache and skips dynamo's trace too (3-6 s per run of the default step). Whether a cached
+graph serves the later step is still dynamo's decision, by its guards (the closure's constants, the
+tensors' shapes and dtypes): a key that groups steps wrongly costs a recompile, never a wrong number.
+Everything that differs between alike steps must then reach the graph as a tensor (the seed, the
+float settings, the plant's parameters, the weights), which is how the steps are written.
+
 Two inductor options apply to every compiled step (``OPTIONS``; ``scripts/bench/bench_learn.py``
 measures them, docs/results.md has the figures; both are no-ops on CUDA):
 
@@ -24,7 +32,7 @@ import hashlib
 import itertools
 import json
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from pathlib import Path
 
 import torch
@@ -45,9 +53,23 @@ if _while_loop is not None and hasattr(_while_loop, "_cacheable"):
     _while_loop._cacheable = True
 
 
-def compile_step(fn: Callable) -> Callable:
-    """``torch.compile(fn, fullgraph=True, dynamic=False, options=OPTIONS)`` on a private copy of ``fn``."""
-    code = fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}")
+_shared: dict[tuple, list] = {}  # (code, share) -> [the shared copy's code, steps compiled on it]
+# a shared code object serves this many steps, then a new one starts: each step adds at most one
+# entry to its dynamo cache, which then stays below dynamo's recompile limit (8), past which a
+# fullgraph compile is an error
+SHARED_USES = 6
+
+
+def compile_step(fn: Callable, share: Hashable | None = None) -> Callable:
+    """``torch.compile(fn, fullgraph=True, dynamic=False, options=OPTIONS)`` on a private copy of
+    ``fn``, or on a copy with the code object of the earlier ``fn``s of the same code and ``share``."""
+    entry = None if share is None else _shared.get((fn.__code__, share))
+    if entry is None or entry[1] >= SHARED_USES:
+        entry = [fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}"), 0]
+        if share is not None:
+            _shared[(fn.__code__, share)] = entry
+    entry[1] += 1
+    code = entry[0]
     copy = types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
     return torch.compile(copy, fullgraph=True, dynamic=False, options=dict(OPTIONS))
 

@@ -125,3 +125,72 @@ def test_the_compiled_evaluation_runs_its_episodes_in_calls_of_many_steps_to_the
     assert torch.equal(compiled.success, eager.success) and torch.equal(compiled.failed, eager.failed)
     assert eager.failed.any() and not eager.failed.all()  # episodes that end early and others
     torch.testing.assert_close(compiled.max_abs, eager.max_abs, rtol=1e-9, atol=1e-12)
+
+
+def test_trainers_whose_graphs_are_the_same_share_one_trace_and_keep_their_own_numbers(monkeypatch):
+    # build_trainer keys compile_step by the config's graph_key: a second trainer of the same graphs
+    # (another seed, step size and true plant) runs the first one's trace, with its own values
+    from slvsc_torch.build import build_controller, build_plant, build_trainer
+    from tests.conftest import small_config
+
+    traces = []
+    real = torch.compile
+
+    def backend(gm, example_inputs):  # one backend object: dynamo's cache entries are per backend
+        traces.append(gm)
+        return gm.forward
+
+    def recording(fn, **kw):
+        return real(fn, backend=backend, fullgraph=True, dynamic=False)
+
+    monkeypatch.setattr(torch, "compile", recording)
+    monkeypatch.setattr(compiling, "_shared", {})
+
+    def trainer(compile=True, **kw):
+        cfg = small_config(dtype="float64", learners=6, **kw)
+        plant = build_plant(cfg)
+        return build_trainer(cfg, plant, build_controller(cfg, plant), compile=compile)
+
+    first = trainer(seed=1)
+    first.learn_steps(10)
+    second_kw = {"seed": 2, "lr_critic": 0.05, "plant.m_c": 1.7}
+    second = trainer(**second_kw)
+    second.learn_steps(10)
+    assert len(traces) == 1  # dynamo's guards passed: no second trace
+    eager = trainer(compile=False, **second_kw)
+    eager.learn_steps(10)
+    assert torch.equal(second.x, eager.x) and not torch.equal(first.x, second.x)
+    torch.testing.assert_close(second.state["params"], eager.state["params"], rtol=0, atol=0)
+    trainer(**{"critic.model.centers": 5}).learn_steps(1)  # other graphs: a trace of their own
+    assert len(traces) == 2
+    for seed in range(3, 3 + compiling.SHARED_USES - 2):  # a shared copy serves SHARED_USES trainers
+        trainer(seed=seed).learn_steps(1)
+    assert len(traces) == 2
+    trainer(seed=99).learn_steps(1)  # and the next one starts a new copy, with a trace of its own
+    assert len(traces) == 3
+
+
+def test_evaluations_whose_graphs_are_the_same_share_one_trace(monkeypatch):
+    from slvsc_torch.build import build_controller, build_plant, run_evaluation
+    from tests.conftest import small_config
+
+    traces = []
+    real = torch.compile
+
+    def backend(gm, example_inputs):
+        traces.append(gm)
+        return gm.forward
+
+    monkeypatch.setattr(torch, "compile", lambda fn, **kw: real(fn, backend=backend, fullgraph=True))
+    monkeypatch.setattr(compiling, "_shared", {})
+    results = []
+    for seed, l in ((1, 0.5), (2, 0.8)):  # other weights, another true plant
+        cfg = small_config(dtype="float64", learners=6, seed=seed, **{"plant.l": l, "eval.episode_s": 2.0})
+        plant = build_plant(cfg)
+        controller = build_controller(cfg, plant)
+        compiled = run_evaluation(cfg, plant, controller, compile=True)
+        eager = run_evaluation(cfg, plant, controller, compile=False)
+        torch.testing.assert_close(compiled.max_abs, eager.max_abs, rtol=0, atol=0)
+        results.append(compiled.max_abs)
+    assert len(traces) == 1
+    assert not torch.equal(*results)

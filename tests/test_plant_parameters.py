@@ -74,11 +74,11 @@ def _recording():
     return codes, backend
 
 
-def _rule(m_c: float):
+def _rule(m_c: float, eager: bool = False):
     cfg = small_config(dtype="float64", learners=8, **{"plant.m_c": m_c, "plant.l": 0.5 + 0.1 * m_c})
     plant = build_plant(cfg)
     rule = build_trainer(cfg, plant, build_controller(cfg, plant)).rule
-    rule.eager = False  # the step as compiled (no data-dependent shortcut)
+    rule.eager = eager  # False: the step as compiled (the plant's parameters from the state)
     return rule
 
 
@@ -92,14 +92,16 @@ def test_one_learning_graph_serves_every_true_plant():
     step_nominal(nominal.init_state())
     step_true(true.init_state())
     assert len(codes) == 2 and codes[0] == codes[1]  # no number of either plant in its graph
-    # the nominal plant's graph, given the true plant's state, steps the true plant
-    state, eager = true.init_state(), true.init_state()
+    # the nominal plant's graph, given the true plant's state, steps the true plant (the eager
+    # step, which calls the true plant itself, is the reference)
+    reference = _rule(3.0, eager=True)
+    state, eager = true.init_state(), reference.init_state()
     for _ in range(20):
-        state, eager = step_nominal(state)[0], true.step(eager)[0]
+        state, eager = step_nominal(state)[0], reference.step(eager)[0]
     assert len(codes) == 2  # and was not traced again for it
     assert torch.equal(state["x"], eager["x"])
     torch.testing.assert_close(state["params"], eager["params"], rtol=0, atol=0)
-    assert not torch.equal(eager["x"], _steps(nominal, 20)["x"])  # the two plants differ
+    assert not torch.equal(eager["x"], _steps(_rule(1.0, eager=True), 20)["x"])  # the plants differ
 
 
 def _private(fn, obj=None):
@@ -121,7 +123,7 @@ def test_one_evaluation_graph_serves_every_true_plant(monkeypatch):
     monkeypatch.setattr(  # compile_step's private copy of the code, with the recording backend
         protocol,
         "compile_step",
-        lambda fn: torch.compile(_private(fn), backend=backend, fullgraph=True, dynamic=False),
+        lambda fn, share=None: torch.compile(_private(fn), backend=backend, fullgraph=True, dynamic=False),
     )
     cfg = small_config(dtype="float64", learners=8, **{"eval.episode_s": 3.0, "eval.settle_s": 1.0})
     results = []

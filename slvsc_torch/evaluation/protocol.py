@@ -9,6 +9,7 @@ checked coordinate and all ``t >= settle_s`` (the cart-pole: ``|theta| <= 0.1`` 
 from __future__ import annotations
 
 import time
+from collections.abc import Hashable
 from dataclasses import dataclass
 
 import torch
@@ -61,6 +62,7 @@ def evaluate(
     record: bool = False,
     compile: bool = False,
     noise: Noise | None = None,
+    share: Hashable | None = None,
 ) -> EvalResult:
     """Run every learner's frozen controller for ``episodes`` episodes at once, shape ``(N, E, 2n)``.
 
@@ -68,7 +70,8 @@ def evaluate(
     replaces episode 0's random start, e.g. to continue from the last learning state for Figure 2.
     ``compile=True`` runs the step through ``torch.compile`` (the same numbers). ``noise``: the
     controllers act on the sensors' reading and the plant steps with the actuators' force
-    (``slvsc_torch/noise.py``); failure and the success rule read the true state.
+    (``slvsc_torch/noise.py``); failure and the success rule read the true state. ``share``: a key
+    for ``compile_step``, so that evaluations alike reuse one trace.
     """
     device = controller.device
     n = controller.n_learners
@@ -93,7 +96,7 @@ def evaluate(
     seed_t = torch.tensor(seed, dtype=torch.long, device=device)
     settle_t = torch.tensor(settle, device=device)
 
-    # the plant's parameters too (EulerLagrangePlant.with_parameters): one graph for every true plant
+    # the plant's parameters too: one compiled graph for every true plant
     params = plant.parameter_tensors(device)
 
     def step(x, failed, max_abs, k, settle, level, true_plant):
@@ -111,7 +114,8 @@ def evaluate(
 
     def steps_from(x, failed, max_abs, k, end, settle, level, params):
         """Steps ``k + 1 .. end``, in a ``while_loop`` when compiled: one call, not one per step."""
-        true_plant = plant.with_parameters(params)
+        # compiled, the plant's parameters are inputs of the graph (EulerLagrangePlant.with_parameters)
+        true_plant = plant.with_parameters(params) if compile else plant
         if not compile:
             for i in range(int(k) + 1, int(end) + 1):
                 i_t = torch.tensor(i, device=device)
@@ -123,7 +127,7 @@ def evaluate(
 
         return while_loop(lambda i, *_: i < end, body, (k.clone(), x, failed, max_abs))[1:]
 
-    run = compile_step(steps_from) if compile else steps_from
+    run = compile_step(steps_from, share) if compile else steps_from
     failed = out_of_bounds(x, limits)
     max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
     traj = [x[0, 0].clone()]  # learner 0, episode 0 (kept when ``record``)

@@ -227,6 +227,7 @@ class ADHDP(LearningRule):
             "seed": seed,
             "hyper": {k: torch.tensor(v, dtype=torch.float64, device=self.device) for k, v in hyper.items()},
             # the plant's physical parameters, likewise: a model-error sweep runs one compiled graph
+            # (the compiled step reads them from here, the eager one from the plant)
             "plant": self.plant.parameter_tensors(self.device),
             "x": x,
             "step": zero,
@@ -286,7 +287,9 @@ class ADHDP(LearningRule):
             def flip(u):
                 return torch.where(self._explore_draw(seed, step, u) < explore.to(u.dtype), -u, u)
 
-        plant = self.plant.with_parameters(state["plant"])
+        # compiled, the plant's parameters come from the state (one graph for every true plant);
+        # eager, the plant itself steps (the same bits, and a plant that keeps state of its own works)
+        plant = self.plant if self.eager else self.plant.with_parameters(state["plant"])
         t = closed_loop_step(plant, lambda y: ctrl.act(y, params), x, self.limits, draw, flip)
         y, u, failed = t.y, t.u, t.failed
         x_next = torch.where(t.x_next.isfinite().all(-1, keepdim=True), t.x_next, x)  # never into the weights

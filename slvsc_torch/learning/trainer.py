@@ -7,6 +7,7 @@ eagerly or compiled. It knows nothing about Hydra, TensorBoard or files; the scr
 from __future__ import annotations
 
 import time
+from collections.abc import Hashable
 
 import torch
 from torch._higher_order_ops import while_loop
@@ -33,10 +34,11 @@ class Trainer:
     resumed with the same ``compile``, whatever the calls' ``k``).
     """
 
-    def __init__(self, rule: LearningRule, compile: bool = False) -> None:
+    def __init__(self, rule: LearningRule, compile: bool = False, share: Hashable | None = None) -> None:
         self.rule = rule
         self.controller = rule.controller
         self.compiled = bool(compile)
+        self.share = share  # trainers of one key share dynamo's cache (compiling.compile_step)
         self.state = rule.init_state()
         self.compile_s = 0.0
         self._fns: dict[bool, object] = {}
@@ -113,7 +115,7 @@ class Trainer:
             out = while_loop(lambda i, *_: i < k, body, (start, traj, *leaves, *rec))
             return out[1], out[2 : 2 + n_state], out[2 + n_state :]
 
-        fn = compile_step(chunk)
+        fn = compile_step(chunk, None if self.share is None else (self.share, learn))
         device = self.rule.device
 
         def run(state, k):

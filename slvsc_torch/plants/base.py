@@ -11,9 +11,9 @@ Eq. (22) uses ``B = [1, 1]^T`` (one force F on both rows), and an unactuated joi
 Physical parameters (masses, lengths, inertias, gravity, friction: every float argument of a plant's
 constructor but ``tau``) can be bound as tensors: ``plant.with_parameters(plant.parameter_tensors())``
 is a copy whose parameters, and the constants a plant ``derive``s from them, are 0-dim float64
-tensors. The learning and evaluation steps read the plant that way, from tensors of their state, so
-a compiled graph does not hold a plant's numbers as constants and one graph serves every true plant
-of a model-error sweep (``scripts/robustness.py``).
+tensors. The compiled learning and evaluation steps read the plant that way, from tensors of their
+state, so a compiled graph does not hold a plant's numbers as constants and one graph serves every
+true plant of a model-error sweep (``scripts/robustness.py``); eager steps call the plant itself.
 """
 
 from __future__ import annotations
