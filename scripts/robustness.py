@@ -95,7 +95,8 @@ def run(args) -> None:
         raise ConfigError(f"--changes {args.changes} is not allowed; each must be > -1 (a fraction)")
     if args.random < 0:
         raise ConfigError(f"--random {args.random} is not allowed; it must be >= 0")
-    base = ["compile=always", "log.tensorboard=false", "log.progress=false", *args.overrides]
+    base = ["compile=always", "log.tensorboard=false", "log.progress=false", "log.figure=false",
+            *args.overrides]  # fmt: skip
     nominal = compose(base)
     params = physical_parameters(nominal.plant)
     wanted = args.params if args.params is not None else [p for p, v in params.items() if v != 0.0]

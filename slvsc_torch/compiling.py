@@ -53,23 +53,23 @@ if _while_loop is not None and hasattr(_while_loop, "_cacheable"):
     _while_loop._cacheable = True
 
 
-_shared: dict[tuple, list] = {}  # (code, share) -> [the shared copy's code, steps compiled on it]
-# a shared code object serves this many steps, then a new one starts: each step adds at most one
-# entry to its dynamo cache, which then stays below dynamo's recompile limit (8), past which a
-# fullgraph compile is an error
-SHARED_USES = 6
+_shared: dict[tuple, types.CodeType] = {}  # (code, share) -> the shared copy's code
+# a shared code object serves steps until its dynamo cache holds this many graphs less than dynamo's
+# recompile limit (past the limit a fullgraph compile is an error), then a new one starts
+SHARED_HEADROOM = 2
 
 
 def compile_step(fn: Callable, share: Hashable | None = None) -> Callable:
     """``torch.compile(fn, fullgraph=True, dynamic=False, options=OPTIONS)`` on a private copy of
     ``fn``, or on a copy with the code object of the earlier ``fn``s of the same code and ``share``."""
-    entry = None if share is None else _shared.get((fn.__code__, share))
-    if entry is None or entry[1] >= SHARED_USES:
-        entry = [fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}"), 0]
+    from torch._dynamo.eval_frame import _debug_get_cache_entry_list
+
+    code = None if share is None else _shared.get((fn.__code__, share))
+    full = torch._dynamo.config.recompile_limit - SHARED_HEADROOM
+    if code is None or len(_debug_get_cache_entry_list(code)) >= full:
+        code = fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}")
         if share is not None:
-            _shared[(fn.__code__, share)] = entry
-    entry[1] += 1
-    code = entry[0]
+            _shared[(fn.__code__, share)] = code
     copy = types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
     return torch.compile(copy, fullgraph=True, dynamic=False, options=dict(OPTIONS))
 

@@ -136,6 +136,7 @@ class LogConfig:
     every_steps: int = 10  # TensorBoard scalars every this many sampling steps
     tensorboard: bool = True
     progress: bool = True  # progress bar (shown only on a terminal)
+    figure: bool = True  # Figure 2 (states.png, and in TensorBoard); sweeps may skip it
 
 
 @dataclass

@@ -174,7 +174,7 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
     t1 = time.perf_counter()
     result = run_evaluation(cfg, plant, controller)
     eval_wall = time.perf_counter() - t1
-    figure_traj = _figure_trajectory(cfg, plant, controller, trajectory)
+    figure_traj = _figure_trajectory(cfg, plant, controller, trajectory) if cfg.log.figure else None
 
     learn_steps = trainer.step_count
     run_steps = learn_steps - int(data["step"]) if data is not None else learn_steps
@@ -186,12 +186,15 @@ def train(cfg: Config, out_dir: str | Path) -> dict:
         "eval_wall_s": eval_wall - result.compile_s,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    from slvsc_torch.io.plots import save_states_png, states_figure  # matplotlib: only where drawn
+    if figure_traj is not None:
+        from slvsc_torch.io.plots import save_states_png, states_figure  # matplotlib: only where drawn
 
-    save_states_png(out_dir / "states.png", figure_traj.cpu(), plant, cfg.learn_s)
+        save_states_png(out_dir / "states.png", figure_traj.cpu(), plant, cfg.learn_s)
+        if logger:
+            logger.log_figure(
+                "figures/states", states_figure(figure_traj.cpu(), plant, cfg.learn_s), learn_steps
+            )
     if logger:
-        fig = states_figure(figure_traj.cpu(), plant, cfg.learn_s)
-        logger.log_figure("figures/states", fig, learn_steps)
         _log_hparams(logger, cfg, metrics)
         logger.close()
     return metrics

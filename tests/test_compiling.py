@@ -163,10 +163,12 @@ def test_trainers_whose_graphs_are_the_same_share_one_trace_and_keep_their_own_n
     torch.testing.assert_close(second.state["params"], eager.state["params"], rtol=0, atol=0)
     trainer(**{"critic.model.centers": 5}).learn_steps(1)  # other graphs: a trace of their own
     assert len(traces) == 2
-    for seed in range(3, 3 + compiling.SHARED_USES - 2):  # a shared copy serves SHARED_USES trainers
+    for seed in range(3, 13):  # more trainers than dynamo's recompile limit, all on the one trace
         trainer(seed=seed).learn_steps(1)
     assert len(traces) == 2
-    trainer(seed=99).learn_steps(1)  # and the next one starts a new copy, with a trace of its own
+    # a shared copy whose cache is near the limit is not given another step: a new copy is
+    with torch._dynamo.config.patch(recompile_limit=1 + compiling.SHARED_HEADROOM):
+        trainer(seed=99).learn_steps(1)
     assert len(traces) == 3
 
 

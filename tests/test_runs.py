@@ -185,3 +185,13 @@ def _flatten(d: dict, prefix: str = "") -> dict:
     for k, v in d.items():
         out.update(_flatten(v, f"{prefix}{k}.") if isinstance(v, dict) else {f"{prefix}{k}": v})
     return out
+
+
+def test_a_run_without_the_figure_writes_everything_else(tmp_path):
+    from slvsc_torch.runner import train
+    from tests.conftest import small_config
+
+    metrics = train(small_config(**{"log.figure": False}), tmp_path)
+    assert json.loads((tmp_path / "metrics.json").read_text()) == metrics
+    assert (tmp_path / "checkpoints" / "last.pt").is_file() and any((tmp_path / "tensorboard").iterdir())
+    assert not (tmp_path / "states.png").exists()
