@@ -3,14 +3,17 @@ checkpoint's description of its controller to a frozen controller, without the r
 
 from __future__ import annotations
 
+import inspect
 import os
+import re
 import time
 from pathlib import Path
+from typing import Any
 
 import torch
 
 from slvsc_torch.compiling import compiled_marker
-from slvsc_torch.config import Config, build_target, noise_of, rule_settings, target_class, to_dict
+from slvsc_torch.config import Config, ConfigError, noise_of, rule_settings, target_class, to_dict
 from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.controller import FrozenController
@@ -86,6 +89,63 @@ def warm_in_background(cfg: Config) -> None:
     cmd = [sys.executable, "-m", "slvsc_torch.warm", json.dumps(to_dict(cfg))]
     subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                      start_new_session=True, preexec_fn=lambda: os.nice(19))  # fmt: skip
+
+
+# --- building a _target_ entry ----------------------------------------------------------------
+def model_sizes(plant, extra_inputs: int = 0) -> dict[str, int]:
+    """What a model may ask for by name: n coordinates, the 2n states, m actuators; a critic whose rule
+    feeds it ``extra_inputs`` more (``LearningRule.critic_extra_inputs``) sees that many more."""
+    n = plant.n_coords
+    return {"dim": n + extra_inputs, "state_dim": 2 * n + extra_inputs, "n_inputs": plant.n_inputs}
+
+
+def build_target(
+    key: str,
+    entry: dict,
+    sized_by=None,
+    n_learners: int = 1,
+    extra_inputs: int = 0,
+    given: dict | None = None,
+):
+    """Build ``entry`` with ``hydra.utils.instantiate``; a model (``sized_by`` a plant) also gets
+    ``n_learners`` and the sizes its constructor names; ``given`` keyword arguments are passed as they
+    are (a rule's controller, plant, settings),
+    and the entry's own nested entries reach its constructor unbuilt. Any error of the constructor
+    becomes one ``ConfigError`` line."""
+    from hydra.utils import instantiate
+
+    cls = target_class(key, entry)
+    kwargs: dict[str, Any] = dict(given or {})
+    args: tuple[int, ...] = ()
+    if sized_by is not None:
+        names = set(inspect.signature(cls).parameters)
+        sizes = model_sizes(sized_by, extra_inputs)
+        kwargs.update({k: v for k, v in sizes.items() if k in names and k not in entry})
+        args = (n_learners,)
+    try:
+        # the entry's values as plain data; ``given`` (objects) reach the constructor as they are
+        return instantiate(entry, _partial_=True, _convert_="all", _recursive_=False)(*args, **kwargs)
+    except Exception as exc:  # a wrong argument or value, reported by the constructor itself
+        cause: BaseException = exc
+        while cause.__cause__ is not None:
+            cause = cause.__cause__
+        reason = first_line(cause)
+        unexpected = re.search(r"unexpected keyword argument '(\w+)'", reason)
+        if unexpected:
+            params = inspect.signature(cls).parameters.values()
+            allowed = [p.name for p in params if p.name != "n_learners" and p.kind != p.VAR_KEYWORD]
+            allowed += list(getattr(cls, "SPEC_ARGS", ()))
+            raise ConfigError(
+                f"unknown config field '{key}.{unexpected.group(1)}'; {cls.__name__} takes: {allowed}"
+            ) from None
+        named = re.match(r"(?:plant\.)?(\w+)=", reason)
+        if named and (named.group(1) in entry or named.group(1) in getattr(cls, "SPEC_ARGS", ())):
+            raise ConfigError(f"{key}.{reason.removeprefix('plant.')}") from None
+        raise ConfigError(f"{key}={_show(entry)} is not allowed: {reason}") from None
+
+
+def _show(entry: dict) -> str:
+    return "{" + ", ".join(f"{k}: {v!r}" for k, v in entry.items()) + "}"
 
 
 def dtype_of(cfg: Config) -> torch.dtype:

@@ -18,7 +18,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import importlib
-import inspect
 import json
 import re
 from collections.abc import Sequence
@@ -192,6 +191,8 @@ class Config:
         _at_least("threads", self.threads, 1)
         _positive("learn_s", self.learn_s)
         _one_of("compile", self.compile, COMPILE)
+        from slvsc_torch.build import build_target  # build.py instantiates; it imports this module
+
         rule_settings(self).check()  # the learning rule's fields, each by its one range rule
         plant = build_target("plant", self.plant)
         n = plant.n_coords
@@ -276,7 +277,7 @@ def register_configs() -> None:
     cs.store(name="slvsc_defaults", node=defaults_node())
 
 
-# --- building a _target_ entry ----------------------------------------------------------------
+# --- the class a _target_ entry names (build.build_target instantiates it) ----------------------
 def target_class(key: str, entry: dict) -> Any:
     """The class an entry's ``_target_`` names, checked against the kind ``key`` wants."""
     if not isinstance(entry, dict) or not isinstance(entry.get("_target_"), str):
@@ -296,62 +297,6 @@ def target_class(key: str, entry: dict) -> Any:
             f"{key}._target_={entry['_target_']!r} is not allowed; it must name a subclass of {base.__name__}"
         )
     return cls
-
-
-def model_sizes(plant, extra_inputs: int = 0) -> dict[str, int]:
-    """What a model may ask for by name: n coordinates, the 2n states, m actuators; a critic whose rule
-    feeds it ``extra_inputs`` more (``LearningRule.critic_extra_inputs``) sees that many more."""
-    n = plant.n_coords
-    return {"dim": n + extra_inputs, "state_dim": 2 * n + extra_inputs, "n_inputs": plant.n_inputs}
-
-
-def build_target(
-    key: str,
-    entry: dict,
-    sized_by=None,
-    n_learners: int = 1,
-    extra_inputs: int = 0,
-    given: dict | None = None,
-):
-    """Build ``entry`` with ``hydra.utils.instantiate``; a model (``sized_by`` a plant) also gets
-    ``n_learners`` and the sizes its constructor names; ``given`` keyword arguments are passed as they
-    are (a rule's controller, plant, settings),
-    and the entry's own nested entries reach its constructor unbuilt. Any error of the constructor
-    becomes one ``ConfigError`` line."""
-    from hydra.utils import instantiate
-
-    cls = target_class(key, entry)
-    kwargs: dict[str, Any] = dict(given or {})
-    args: tuple[int, ...] = ()
-    if sized_by is not None:
-        names = set(inspect.signature(cls).parameters)
-        sizes = model_sizes(sized_by, extra_inputs)
-        kwargs.update({k: v for k, v in sizes.items() if k in names and k not in entry})
-        args = (n_learners,)
-    try:
-        # the entry's values as plain data; ``given`` (objects) reach the constructor as they are
-        return instantiate(entry, _partial_=True, _convert_="all", _recursive_=False)(*args, **kwargs)
-    except Exception as exc:  # a wrong argument or value, reported by the constructor itself
-        cause: BaseException = exc
-        while cause.__cause__ is not None:
-            cause = cause.__cause__
-        reason = first_line(cause)
-        unexpected = re.search(r"unexpected keyword argument '(\w+)'", reason)
-        if unexpected:
-            params = inspect.signature(cls).parameters.values()
-            allowed = [p.name for p in params if p.name != "n_learners" and p.kind != p.VAR_KEYWORD]
-            allowed += list(getattr(cls, "SPEC_ARGS", ()))
-            raise ConfigError(
-                f"unknown config field '{key}.{unexpected.group(1)}'; {cls.__name__} takes: {allowed}"
-            ) from None
-        named = re.match(r"(?:plant\.)?(\w+)=", reason)
-        if named and (named.group(1) in entry or named.group(1) in getattr(cls, "SPEC_ARGS", ())):
-            raise ConfigError(f"{key}.{reason.removeprefix('plant.')}") from None
-        raise ConfigError(f"{key}={_show(entry)} is not allowed: {reason}") from None
-
-
-def _show(entry: dict) -> str:
-    return "{" + ", ".join(f"{k}: {v!r}" for k, v in entry.items()) + "}"
 
 
 # --- validation -------------------------------------------------------------------------------

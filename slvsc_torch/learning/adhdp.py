@@ -33,6 +33,7 @@ default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure
   seen; every critic and action cycle then applies Eq. (16)/(18) to the mean error over the current
   transition plus ``critic_replay_batch - 1`` transitions drawn from that buffer (targets recomputed
   with the current weights). Si and Wang (2001) iterate many cycles per step on the same online data.
+  The buffer and the draw are ``learning/replay.py``.
 - ``actor_update_on_failure=False`` (the default): the action model is not updated on the step that
   fails. The paper is silent; updating there (the literal reading) makes the action model follow a
   critic whose ``u`` dependence at the pre-failure state was just raised for the applied force, i.e.
@@ -57,7 +58,7 @@ default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure
   ``critic_rls_forget``). It is a separate rule because it is not a gradient step: it keeps a matrix
   ``P`` per learner (float64) that no autograd path produces. ``lr_critic`` (and its decay),
   ``critic_cycles`` and ``critic_stop`` are not used; the action model still learns by Eq. (17)-(18)
-  through this critic.
+  through this critic. The update is ``learning/rls.py``.
 """
 
 from __future__ import annotations
@@ -74,6 +75,7 @@ from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.critic import LinearInWeights
 from slvsc_torch.control.surface import sliding_surface, utility
 from slvsc_torch.errors import ConfigError, at_least, non_negative, one_of, positive
+from slvsc_torch.learning import replay, rls
 from slvsc_torch.learning.rule import LearningRule, State
 from slvsc_torch.noise import Noise, measure
 from slvsc_torch.plants.base import EulerLagrangePlant
@@ -241,11 +243,12 @@ class ADHDP(LearningRule):
         }
         if st.critic_replay > 0:
             state["writes"] = zero
-            state["buffer"] = self._empty_buffer(x)
+            state["buffer"] = replay.empty_buffer(
+                n, st.critic_replay, x.shape[-1], self.controller.n_inputs, self.dtype, self.device
+            )
         if st.critic_rule == "rls":
             f = self._phi(x, self.controller.act(x))
-            eye = torch.eye(f.shape[-1], dtype=torch.float64, device=self.device)
-            state["P"] = (st.critic_rls_p0 * eye).repeat(n, 1, 1)
+            state["P"] = rls.initial_P(n, f.shape[-1], st.critic_rls_p0, self.device)
         return state
 
     def fresh_states(self, seed: torch.Tensor, counter: torch.Tensor) -> torch.Tensor:
@@ -254,17 +257,6 @@ class ADHDP(LearningRule):
             seed, self.learner_ids, counter.expand_as(self.learner_ids), self.init_half_width,
             rng.STREAM_INIT, self.dtype,
         )  # fmt: skip
-
-    def _empty_buffer(self, x: torch.Tensor) -> dict[str, torch.Tensor]:
-        n, cap, m = x.shape[0], self.settings.critic_replay, self.controller.n_inputs
-        z = lambda *shape, dtype=self.dtype: torch.zeros(n, cap, *shape, dtype=dtype, device=x.device)  # noqa: E731
-        return {
-            "x": z(x.shape[-1]),
-            "u": z(m),
-            "x_next": z(x.shape[-1]),
-            "U_next": z(),
-            "failed": z(dtype=torch.bool),
-        }
 
     # --- the step -------------------------------------------------------------------------------
     def step(self, state: State, learn: bool = True) -> tuple[State, dict[str, torch.Tensor]]:
@@ -334,10 +326,16 @@ class ADHDP(LearningRule):
         ctrl, st = self.controller, self.settings
         out: dict = {}
         writes = None
+        transition = {"x": x, "u": u, "x_next": x_next, "U_next": U_next, "failed": failed}
         if st.critic_replay > 0:
-            out["buffer"] = self._remember(state["buffer"], state["writes"], x, u, x_next, U_next, failed)
+            out["buffer"] = replay.remember(state["buffer"], state["writes"], transition)
             writes = out["writes"] = state["writes"] + 1
         buffer = out.get("buffer")
+
+        def batch(cycle: int):  # this cycle's transitions (the current one, plus replayed ones)
+            return replay.batch(transition, buffer, writes, st.critic_replay_batch, state["seed"],
+                                self.learner_ids, cycle)  # fmt: skip
+
         pc, pa = dict(state["params"]["critic"]), dict(state["params"]["actor"])
         diverged, h = state["diverged"], state["hyper"]
         if st.critic_rule == "rls":
@@ -347,16 +345,14 @@ class ADHDP(LearningRule):
         else:
 
             def critic_loss(pc, cycle):
-                batch = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle)
-                return self._critic_loss(pc, pa, h, *batch)
+                return self._critic_loss(pc, pa, h, *batch(2 * cycle))
 
             pc, diverged, J, e_c = self._critic_cycles(state, pc, diverged, critic_loss)
         e_a = torch.zeros_like(e_c)
         if ctrl.actor is not None:
 
             def actor_loss(pa, cycle):
-                bx = self._batch(state["seed"], buffer, writes, x, u, x_next, U_next, failed, 2 * cycle + 1)
-                return self._actor_loss(pa, pc, bx[0])
+                return self._actor_loss(pa, pc, batch(2 * cycle + 1)[0])
 
             pa, diverged, e_a = self._actor_cycles(state, pa, diverged, failed, actor_loss)
         out["params"] = {"critic": pc, "actor": pa}
@@ -463,33 +459,6 @@ class ADHDP(LearningRule):
         frozen = diverged if hold is None else diverged | hold
         return {k: torch.where(_per_learner(frozen, p), p, new[k]) for k, p in params.items()}, diverged
 
-    # --- replay ---------------------------------------------------------------------------------
-    def _remember(self, buffer, writes, x, u, x_next, U_next, failed):
-        """The ring buffer with the current transition (one per learner) written at ``writes % cap``."""
-        cap = self.settings.critic_replay
-        hit = torch.arange(cap, device=x.device) == writes % cap
-        item = {"x": x, "u": u, "x_next": x_next, "U_next": U_next, "failed": failed}
-        return {
-            k: torch.where(hit.view(1, cap, *([1] * (v.dim() - 1))), v.unsqueeze(1), buffer[k])
-            for k, v in item.items()
-        }
-
-    def _batch(self, seed, buffer, writes, x, u, x_next, U_next, failed, cycle: int):
-        """The current transition plus ``replay_batch - 1`` replayed ones, shape ``(N, B, ...)``."""
-        cur = (x.unsqueeze(1), u.unsqueeze(1), x_next.unsqueeze(1), U_next.unsqueeze(1), failed.unsqueeze(1))
-        if self.settings.critic_replay == 0 or self.settings.critic_replay_batch == 1:
-            return cur
-        n, b = x.shape[0], self.settings.critic_replay_batch - 1
-        filled = torch.clamp(writes, max=self.settings.critic_replay)
-        counter = (writes * 1024 + cycle) * 64 + torch.arange(b, device=x.device).view(1, b)
-        draw = rng.uniform(seed, self.learner_ids.view(n, 1), counter, rng.STREAM_REPLAY, torch.float64)
-        idx = torch.minimum((draw * filled).long(), filled - 1)
-        take = []
-        for k in ("x", "u", "x_next", "U_next", "failed"):
-            v = buffer[k]
-            take.append(torch.gather(v, 1, idx.view(n, b, *([1] * (v.dim() - 2))).expand(n, b, *v.shape[2:])))
-        return tuple(torch.cat((c, t), dim=1) for c, t in zip(cur, take, strict=True))
-
     # --- RLS-TD ---------------------------------------------------------------------------------
     def _phi(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         ctrl = self.controller
@@ -497,27 +466,13 @@ class ADHDP(LearningRule):
         return critic.phi(ctrl.observe(x, critic.obs), u / ctrl.output_map.force(u))
 
     def _rls_critic(self, h, pc, pa, P, diverged, x, u, x_next, U_next, failed):
-        """One RLS-TD step per learner (``critic_rule="rls"``); returns ``J`` and ``e_c`` (Eq. 15)."""
-        st = self.settings
+        """One RLS-TD step per learner (``critic_rule="rls"``, ``learning/rls.py``); returns the new
+        weights, ``P``, ``diverged``, and ``J`` and ``e_c`` (Eq. 15) before the update."""
         ((name, W),) = pc.items()
-        f = self._phi(x, u).double()
-        fn = self._phi(x_next, self.controller.act(x_next, {"critic": pc, "actor": pa})).double()
-        r = U_next.double()
-        if st.failure_cost is not None:  # a failed trial: fixed target, no bootstrap
-            fn = torch.where(failed.unsqueeze(-1), torch.zeros_like(fn), fn)
-            r = torch.where(failed, h["failure_cost"].expand_as(r), r)
-        w = W.double()
-        d = f - h["gamma"] * fn
-        Pf = torch.bmm(P, f.unsqueeze(-1)).squeeze(-1)
-        dP = torch.bmm(d.unsqueeze(1), P).squeeze(1)
-        k = Pf / (st.critic_rls_forget + (d * Pf).sum(-1, keepdim=True))
-        e_c = (d * w).sum(-1) - r  # = J(x_n, u_n) - [U_{n+1} + gamma J(x_{n+1}, u_{n+1})]
-        w_new = w - k * e_c.unsqueeze(-1)
-        ok = ~diverged & w_new.isfinite().all(-1) & k.isfinite().all(-1)
-        k_ok = torch.where(ok.unsqueeze(-1), k, torch.zeros_like(k))
-        P = torch.baddbmm(P, k_ok.unsqueeze(-1), dP.unsqueeze(1), alpha=-1.0)
-        if st.critic_rls_forget != 1.0:
-            P = P / torch.where(ok, st.critic_rls_forget, 1.0).to(k.dtype).view(-1, 1, 1)
-        W = torch.where(ok.unsqueeze(-1), w_new, w).to(W.dtype)
-        J = (f * w).sum(-1)
-        return {name: W}, P, diverged | ~ok, J.to(W.dtype), e_c.to(W.dtype)
+        f_next = self._phi(x_next, self.controller.act(x_next, {"critic": pc, "actor": pa}))
+        cost = h["failure_cost"] if self.settings.failure_cost is not None else None
+        f, forget = self._phi(x, u), self.settings.critic_rls_forget
+        W, P, diverged, J, e_c = rls.rls_td_step(
+            W, P, diverged, f, f_next, U_next, failed, h["gamma"], cost, forget
+        )
+        return {name: W}, P, diverged, J, e_c

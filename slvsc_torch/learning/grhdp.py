@@ -59,7 +59,7 @@ class GrHDP(ADHDP):
         reference_cycles: int = 1,
         reference_init_std: float = 0.1,
     ) -> None:
-        from slvsc_torch.config import build_target  # the config builds models; it imports this package
+        from slvsc_torch.build import build_target  # build.py builds models; it imports this package
 
         if controller.actor is None:
             raise ValueError("rule=grhdp needs an action model (actor.model); the greedy action is ADHDP's")
