@@ -204,6 +204,8 @@ def test_evaluate_runs_smc_and_bptt_through_the_protocol_from_the_command_line(t
         assert metrics["success_rate"] == 1.0
     else:
         assert metrics["train_steps"] == 8 * sum(min(10, -(-20 * (i + 1) // 4)) for i in range(4))
+    if name == "bptt":
+        return  # the one-line refusal of a bad value goes through the same entry point: checked once
     bad = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "evaluate.py"), f"controller={name}", "controller.c0=-1.0",
          f"hydra.run.dir={tmp_path}"], capture_output=True, text=True, cwd=ROOT, timeout=240,

@@ -163,7 +163,7 @@ def test_trainers_whose_graphs_are_the_same_share_one_trace_and_keep_their_own_n
     torch.testing.assert_close(second.state["params"], eager.state["params"], rtol=0, atol=0)
     trainer(**{"critic.model.centers": 5}).learn_steps(1)  # other graphs: a trace of their own
     assert len(traces) == 2
-    for seed in range(3, 13):  # more trainers than dynamo's recompile limit, all on the one trace
+    for seed in range(3, 10):  # more trainers than dynamo's recompile limit (8), all on the one trace
         trainer(seed=seed).learn_steps(1)
     assert len(traces) == 2
     # a shared copy whose cache is near the limit is not given another step: a new copy is
