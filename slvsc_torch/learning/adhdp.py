@@ -290,22 +290,24 @@ class ADHDP(LearningRule):
             y_next = measure(x_next, level, seed, self.learner_ids, (step + 1).expand_as(self.learner_ids))
         s_next, U_next = transition_cost(y_next, ctrl.c0, ctrl.delta)
         U_next = torch.where(failed, torch.ones_like(U_next), U_next)
-        new = dict(state)
+        new = cast(State, dict(state))
+        stats: dict[str, torch.Tensor]
         if learn:
-            new.update(self.update(state, y, u, y_next, U_next, failed))
-            stats = new.pop("stats")
+            out = self.update(state, y, u, y_next, U_next, failed)
+            stats = out.pop("stats")
+            new.update(out)  # type: ignore[typeddict-item]  # update() gives State entries
         else:
             zeros = torch.zeros_like(U_next)
             with torch.no_grad():
                 stats = {"J": self.value(y, u, params), "e_c": zeros, "e_a": zeros}
-        new["step"] = step + 1
+        new["step"] = next_step = step + 1
         new["failures"] = state["failures"] + failed.long()
         # the length of the trial under way: steps since the learner's last (re)start
         new["trial_steps"] = torch.where(failed, 0, state["trial_steps"] + 1)
         if self.eager and not bool(failed.any()):
             new["x"] = x_next
         else:
-            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, new["step"]), x_next)
+            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, next_step), x_next)
         return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
 
     def value(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:

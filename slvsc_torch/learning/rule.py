@@ -7,23 +7,41 @@ group (``conf/rule/*.yaml``: a ``_target_`` and the rule's own arguments) with t
 rule is one module and one yaml, with no edit to them. ``ADHDP`` (``adhdp.py``) is the paper's rule;
 ``GrHDP`` (``grhdp.py``) adds He, Ni and Fu's reference network.
 
-The state is a dict of tensors (a pytree: ``torch.compile`` and checkpoints take it whole) holding at
-least ``x`` (plant states ``(N, 2n)``), ``step``, ``failures``, ``trial_steps`` (the current trial's
-length), ``diverged`` and ``params`` (``{"critic": ..., "actor": ...}``, the weights the trainer
-writes back into the controller); a rule adds what it needs (a buffer, a matrix, another model).
+The state is a dict of tensors (a pytree: ``torch.compile`` and checkpoints take it whole), typed by
+``State``: the trainer and the trials protocol read ``x``, ``step``, ``failures``, ``trial_steps`` and
+``diverged``, and write ``params["critic"]`` and ``params["actor"]`` back into the controller; a rule
+adds what it needs (a buffer, a matrix, another model's weights).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from typing import ClassVar, TypedDict
 
 import torch
 
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.plants.base import EulerLagrangePlant
 
-State = dict  # {"x", "step", "failures", "trial_steps", "diverged", "params": {"critic", "actor"}, ...}
+
+class State(TypedDict, total=False):
+    """The learning state's entries (a dict at run time, so ``torch.compile`` and checkpoints take it as
+    a pytree). The first nine every rule keeps; the rest belong to one option. A rule with more to keep
+    puts it in ``params`` (a model's weights, as GrHDP's ``reference``) or ``hyper`` (a float setting),
+    or declares a subclass of this with its own keys."""
+
+    seed: torch.Tensor  # 0-dim: every random draw is a hash of it (slvsc_torch.rng)
+    hyper: dict[str, torch.Tensor]  # the float settings, 0-dim float64 (one graph for every value)
+    plant: dict[str, torch.Tensor]  # the plant's physical parameters, likewise
+    x: torch.Tensor  # (N, 2n) plant states
+    step: torch.Tensor  # 0-dim: sampling steps so far
+    failures: torch.Tensor  # (N,) failed trials so far
+    trial_steps: torch.Tensor  # (N,) the current trial's length
+    diverged: torch.Tensor  # (N,) bool: weights held after a non-finite update
+    params: dict[str, dict[str, torch.Tensor]]  # {"critic": ..., "actor": ...} (and a rule's own)
+    writes: torch.Tensor  # replay (learning/replay.py): transitions written so far
+    buffer: dict[str, torch.Tensor]  # replay: (N, capacity, ...) transitions
+    P: torch.Tensor  # RLS-TD (learning/rls.py): (N, F, F) float64
 
 
 class LearningRule(ABC):
