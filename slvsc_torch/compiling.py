@@ -62,8 +62,10 @@ SHARED_HEADROOM = 2
 def compile_step(fn: Callable, share: Hashable | None = None) -> Callable:
     """``torch.compile(fn, fullgraph=True, dynamic=False, options=OPTIONS)`` on a private copy of
     ``fn``, or on a copy with the code object of the earlier ``fn``s of the same code and ``share``."""
-    from torch._dynamo.eval_frame import _debug_get_cache_entry_list
-
+    try:  # a private helper of dynamo's (torch 2.13); without it, no step shares
+        from torch._dynamo.eval_frame import _debug_get_cache_entry_list
+    except ImportError:
+        share = None
     code = None if share is None else _shared.get((fn.__code__, share))
     full = torch._dynamo.config.recompile_limit - SHARED_HEADROOM
     if code is None or len(_debug_get_cache_entry_list(code)) >= full:

@@ -120,6 +120,7 @@ def test_diverged_learners_are_counted_in_metrics_and_keep_finite_weights(tmp_pa
     assert 0.0 <= metrics["success_rate"] <= 1.0  # the evaluation still runs on the kept weights
 
 
+@pytest.mark.slow  # two subprocess jobs (about 10 s); tests/test_runs.py runs the basic launcher's sweep
 def test_joblib_launcher_runs_a_two_job_sweep_with_one_metrics_file_each(tmp_path):
     sweep = tmp_path / "sweep"
     run_script(
