@@ -69,11 +69,17 @@ def compile_step(fn: Callable, share: Hashable | None = None) -> Callable:
     code = None if share is None else _shared.get((fn.__code__, share))
     full = torch._dynamo.config.recompile_limit - SHARED_HEADROOM
     if code is None or len(_debug_get_cache_entry_list(code)) >= full:
-        code = fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}")
+        code = private_copy(fn).__code__
         if share is not None:
             _shared[(fn.__code__, share)] = code
     copy = types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
     return torch.compile(copy, fullgraph=True, dynamic=False, options=dict(OPTIONS))
+
+
+def private_copy(fn: Callable) -> types.FunctionType:
+    """``fn`` (same closure) with a code object of its own, so that dynamo traces and caches it apart."""
+    code = fn.__code__.replace(co_name=f"{fn.__code__.co_name}_{next(_copies)}")
+    return types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
 
 
 def compiled_marker(key: dict) -> Path:

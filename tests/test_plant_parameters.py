@@ -1,20 +1,17 @@
 """A plant's physical parameters as tensors (EulerLagrangePlant.with_parameters): the same numbers
 as the plant built with them, and compiled graphs that hold none of them, so that every true plant of
-a model-error sweep runs one graph (issue 17, item 4)."""
-
-import itertools
-import types
+a model-error sweep runs one graph."""
 
 import pytest
 import torch
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, graph_key
+from slvsc_torch.compiling import private_copy
 from slvsc_torch.evaluation import protocol
 from slvsc_torch.learning.adhdp import ADHDP
 from slvsc_torch.plants import Acrobot, CartPole, Pendulum, TripleLinkCartPole, TwoLinkArm
 from tests.conftest import small_config
 
-_copies = itertools.count()
 PLANTS = [
     CartPole(),
     CartPole(equations="printed"),
@@ -87,8 +84,8 @@ def test_one_learning_graph_serves_every_true_plant():
     codes, backend = _recording()
     # each its own code object, so that dynamo traces each (compile_step does the same)
     kw = dict(backend=backend, fullgraph=True, dynamic=False)
-    step_nominal = torch.compile(_private(ADHDP.step, nominal), **kw)
-    step_true = torch.compile(_private(ADHDP.step, true), **kw)
+    step_nominal = torch.compile(private_copy(ADHDP.step).__get__(nominal), **kw)
+    step_true = torch.compile(private_copy(ADHDP.step).__get__(true), **kw)
     step_nominal(nominal.init_state())
     step_true(true.init_state())
     assert len(codes) == 2 and codes[0] == codes[1]  # no number of either plant in its graph
@@ -104,13 +101,6 @@ def test_one_learning_graph_serves_every_true_plant():
     assert not torch.equal(eager["x"], _steps(_rule(1.0, eager=True), 20)["x"])  # the plants differ
 
 
-def _private(fn, obj=None):
-    """``fn`` with a code object of its own (bound to ``obj`` if given), so that dynamo traces it."""
-    code = fn.__code__.replace(co_name=f"{fn.__name__}_{next(_copies)}")
-    new = types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
-    return new if obj is None else new.__get__(obj)
-
-
 def _steps(rule, k):
     state = rule.init_state()
     for _ in range(k):
@@ -123,7 +113,9 @@ def test_one_evaluation_graph_serves_every_true_plant(monkeypatch):
     monkeypatch.setattr(  # compile_step's private copy of the code, with the recording backend
         protocol,
         "compile_step",
-        lambda fn, share=None: torch.compile(_private(fn), backend=backend, fullgraph=True, dynamic=False),
+        lambda fn, share=None: torch.compile(
+            private_copy(fn), backend=backend, fullgraph=True, dynamic=False
+        ),
     )
     cfg = small_config(dtype="float64", learners=8, **{"eval.episode_s": 3.0, "eval.settle_s": 1.0})
     results = []
