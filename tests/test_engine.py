@@ -12,10 +12,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from torch.utils._pytree import tree_flatten
 
 from slvsc_torch.control import ACTORS, CRITICS, OutputMap, SelfLearningController
 from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
 from slvsc_torch.learning.trainer import Trainer
+from slvsc_torch.noise import Noise
 from slvsc_torch.plants import CartPole
 from tests.test_models import build_model
 
@@ -42,7 +44,7 @@ N, STEPS, SEED = 6, 60, 3
 HALF = [0.15, 0.5, 0.3, 0.5]
 
 
-def make_trainer(case: str, dtype=torch.float64, compile=False, seed=SEED, **settings) -> Trainer:
+def make_trainer(case: str, dtype=torch.float64, compile=False, seed=SEED, block=N, **settings) -> Trainer:
     kw = {**CASES[case], **settings}
     critic, actor = kw.pop("critic"), kw.pop("actor")
     output, gradient = kw.pop("output", "bang_bang"), kw.pop("gradient", "tanh")
@@ -60,7 +62,7 @@ def make_trainer(case: str, dtype=torch.float64, compile=False, seed=SEED, **set
         a.init_parameters(seed, torch.arange(N), 200, 0.1)
     ctrl = SelfLearningController(c, a, OutputMap(10.0, output, gradient), 10.0, [2.0, 12.0]).to(dtype)
     rule = ADHDP(ctrl, CartPole(init_half_width=HALF), ADHDPSettings(**kw), seed=seed, dtype=dtype)
-    return Trainer(rule, compile=compile)
+    return Trainer(rule, compile=compile, block=block)
 
 
 def run(trainer: Trainer) -> dict:
@@ -99,7 +101,8 @@ def test_the_engine_gives_the_reference_numbers(case, reference):
 # each case compiles its own graph (about 45 s from a cold inductor cache on 2 cores): the MLP is slow
 @pytest.mark.parametrize("case", ["linear-surface", pytest.param("mlp-mlp", marks=pytest.mark.slow)])
 def test_the_compiled_step_computes_what_the_eager_step_computes(case):
-    eager, compiled = make_trainer(case), make_trainer(case, compile=True)
+    # the compiled one steps its 6 learners in two blocks of 3 (one graph)
+    eager, compiled = make_trainer(case), make_trainer(case, compile=True, block=3)
     a, b = run(eager), run(compiled)
     assert compiled.compile_s > 0
     assert torch.equal(a["failed"], b["failed"])
@@ -113,8 +116,8 @@ def test_the_compiled_step_computes_what_the_eager_step_computes(case):
 def test_one_compiled_call_of_k_steps_computes_k_eager_steps():
     """``learn_steps(k)`` loops inside the compiled graph: any split of a run into calls gives the
     eager step's states, learner 0's trajectory and each call's last record (the graph of the test
-    above: no compile of its own)."""
-    eager, compiled = make_trainer("linear-surface"), make_trainer("linear-surface", compile=True)
+    above, blocks of 3 learners: no compile of its own)."""
+    eager, compiled = make_trainer("linear-surface"), make_trainer("linear-surface", compile=True, block=3)
     done = 0
     for k in (7, 1, 13, 0, 39):
         rows, rec = compiled.learn_steps(k)
@@ -134,6 +137,29 @@ def test_one_compiled_call_of_k_steps_computes_k_eager_steps():
             torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-11)
     with pytest.raises(ValueError, match="k=51 is not allowed"):
         compiled.learn_steps(51)
+
+
+@pytest.mark.parametrize(
+    "case, settings",
+    [
+        ("linear-surface", {"noise": Noise(actuator_uniform=0.1, sensor_uniform=0.05)}),
+        ("replay", {}),
+        ("actor-loss-J-explore", {}),
+    ],
+)
+def test_learners_stepped_in_blocks_are_the_same_learners_stepped_together(case, settings):
+    """Each learner's draws (restarts, exploration, noise, replay) hash its own number, so stepping the
+    6 learners in blocks of 4 and 2 changes no bit of any learner's states, weights or records."""
+    whole, blocks = make_trainer(case, **settings), make_trainer(case, block=4, **settings)
+    for k in (7, 0, 23):
+        (rows_w, rec_w), (rows_b, rec_b) = whole.learn_steps(k), blocks.learn_steps(k)
+        assert torch.equal(rows_w, rows_b)
+        assert (rec_w is None) == (rec_b is None) == (k == 0)
+        for key in () if rec_w is None else rec_w:
+            assert torch.equal(rec_w[key], rec_b[key]), key
+    assert whole.failures.sum() > 0  # restarts were drawn
+    flat_w, flat_b = tree_flatten(whole.state)[0], tree_flatten(blocks.state)[0]
+    assert len(flat_w) == len(flat_b) and all(torch.equal(a, b) for a, b in zip(flat_w, flat_b, strict=True))
 
 
 @pytest.mark.slow  # compiles its own graph (about a minute on 2 cores)

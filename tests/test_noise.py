@@ -55,7 +55,8 @@ def test_the_learner_acts_on_the_reading_and_the_plant_steps_with_the_delivered_
     noise = Noise(actuator_uniform=0.1, sensor_uniform=0.05)
     rule = _rule(noise)
     state = rule.init_state()
-    x, ids = state["x"], rule.learner_ids
+    x = state["x"]
+    ids = torch.arange(x.shape[0])  # learner i hashes its number i
     comp = torch.arange(4)
     e = 2 * rng.uniform(5, ids.view(-1, 1), 0 * 64 + comp, STREAMS["learn"]["sensor_uniform"], F64) - 1
     y = x * (1 + 0.05 * e)
@@ -83,7 +84,7 @@ def test_the_utility_is_the_readings_and_one_reading_serves_a_sample():
     rule = _rule(Noise(sensor_gaussian_var=0.1))
     state = rule.init_state()
     new, record = rule.step(state, learn=False)
-    ids = rule.learner_ids
+    ids = torch.arange(new["x"].shape[0])
     y_next = measure(new["x"], {"sensor_gaussian_var": 0.1}, 5, ids, torch.ones_like(ids))
     s = y_next[:, :2] * rule.controller.c0 + y_next[:, 2:]
     ok = ~record["failed"]

@@ -206,7 +206,6 @@ class ADHDP(LearningRule):
         self.device = controller.device
         self.init_half_width = [float(w) for w in plant.init_half_width]  # the plant's spec
         self.limits = plant.failure_limits_tensor(torch.zeros((), dtype=dtype, device=self.device))
-        self.learner_ids = torch.arange(controller.n_learners, device=self.device)
         # eager only (data-dependent shortcuts a compiled graph cannot take): skip the restart draw on
         # a step with no failure, and end the inner cycles once every learner is below its threshold
         self.eager = False
@@ -224,13 +223,17 @@ class ADHDP(LearningRule):
         if self.decay_steps == 0:  # constant step sizes: the final ones are not used
             hyper.pop("lr_critic_final"), hyper.pop("lr_actor_final")
         hyper.update(st.noise.active)  # the noise levels switched on, e.g. "sensor_uniform"
-        x = self.fresh_states(seed, zero)
+        # the learners' numbers, which every random draw hashes: a state's own, so that a block of its
+        # learners (Trainer) steps as those learners do in the whole
+        ids = torch.arange(n, device=self.device)
+        x = self.fresh_states(seed, zero, ids)
         state: State = {
             "seed": seed,
             "hyper": {k: torch.tensor(v, dtype=torch.float64, device=self.device) for k, v in hyper.items()},
             # the plant's physical parameters, likewise: a model-error sweep runs one compiled graph
             # (the compiled step reads them from here, the eager one from the plant)
             "plant": self.plant.parameter_tensors(self.device),
+            "ids": ids,
             "x": x,
             "step": zero,
             "failures": torch.zeros(n, dtype=torch.long, device=self.device),
@@ -251,12 +254,11 @@ class ADHDP(LearningRule):
             state["P"] = rls.initial_P(n, f.shape[-1], st.critic_rls_p0, self.device)
         return state
 
-    def fresh_states(self, seed: torch.Tensor, counter: torch.Tensor) -> torch.Tensor:
+    def fresh_states(self, seed: torch.Tensor, counter: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
         """Start (and restart) states, uniform in ``init_half_width``, drawn for (learner, counter)."""
         return rng.random_states(
-            seed, self.learner_ids, counter.expand_as(self.learner_ids), self.init_half_width,
-            rng.STREAM_INIT, self.dtype,
-        )  # fmt: skip
+            seed, ids, counter.expand_as(ids), self.init_half_width, rng.STREAM_INIT, self.dtype
+        )
 
     # --- the step -------------------------------------------------------------------------------
     def step(self, state: State, learn: bool = True) -> tuple[State, dict[str, torch.Tensor]]:
@@ -267,17 +269,17 @@ class ADHDP(LearningRule):
         ``learn=False`` runs the same step with the weights left as they are (the untrained baseline).
         """
         ctrl, st = self.controller, self.settings
-        params, x, step, seed = state["params"], state["x"], state["step"], state["seed"]
+        params, x, step, seed, ids = state["params"], state["x"], state["step"], state["seed"], state["ids"]
         level = {k: state["hyper"][k] for k in st.noise.active}
         # with sensor noise the controller acts on, and learns from, what it measures; failure (the
         # restart) reads the true state
-        draw = NoiseDraw(level, seed, self.learner_ids, step.expand_as(self.learner_ids))
+        draw = NoiseDraw(level, seed, ids, step.expand_as(ids))
         flip = None
         if st.actor_explore > 0.0:
             explore = state["hyper"]["actor_explore"]
 
             def flip(u):
-                return torch.where(self._explore_draw(seed, step, u) < explore.to(u.dtype), -u, u)
+                return torch.where(self._explore_draw(seed, step, ids, u) < explore.to(u.dtype), -u, u)
 
         # compiled, the plant's parameters come from the state (one graph for every true plant);
         # eager, the plant itself steps (the same bits, and a plant that keeps state of its own works)
@@ -287,7 +289,7 @@ class ADHDP(LearningRule):
         x_next = torch.where(t.x_next.isfinite().all(-1, keepdim=True), t.x_next, x)  # never into the weights
         y_next = x_next
         if level:  # the reading the next step acts on (the same draw: one reading per sample)
-            y_next = measure(x_next, level, seed, self.learner_ids, (step + 1).expand_as(self.learner_ids))
+            y_next = measure(x_next, level, seed, ids, (step + 1).expand_as(ids))
         s_next, U_next = transition_cost(y_next, ctrl.c0, ctrl.delta)
         U_next = torch.where(failed, torch.ones_like(U_next), U_next)
         new = cast(State, dict(state))
@@ -307,17 +309,19 @@ class ADHDP(LearningRule):
         if self.eager and not bool(failed.any()):
             new["x"] = x_next
         else:
-            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, next_step), x_next)
+            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, next_step, ids), x_next)
         return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
 
     def value(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:
         """The critic's ``J(x, u)`` under ``params`` (a rule that feeds the critic more overrides it)."""
         return self.controller.J(x, u, params)
 
-    def _explore_draw(self, seed: torch.Tensor, step: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    def _explore_draw(
+        self, seed: torch.Tensor, step: torch.Tensor, ids: torch.Tensor, u: torch.Tensor
+    ) -> torch.Tensor:
         """One uniform number per (learner, actuator, step); actuator ``i`` has its own stream."""
         m = u.shape[-1]
-        ids = self.learner_ids.view(-1, 1) if m > 1 else self.learner_ids
+        ids = ids.view(-1, 1) if m > 1 else ids
         streams = rng.STREAM_EXPLORE + 16 * torch.arange(m, device=u.device) if m > 1 else rng.STREAM_EXPLORE
         draw = rng.uniform(seed, ids, step.expand_as(ids), streams, u.dtype)
         return draw.view(-1, m)
@@ -336,7 +340,7 @@ class ADHDP(LearningRule):
 
         def batch(cycle: int):  # this cycle's transitions (the current one, plus replayed ones)
             return replay.batch(transition, buffer, writes, st.critic_replay_batch, state["seed"],
-                                self.learner_ids, cycle)  # fmt: skip
+                                state["ids"], cycle)  # fmt: skip
 
         pc, pa = dict(state["params"]["critic"]), dict(state["params"]["actor"])
         diverged, h = state["diverged"], state["hyper"]

@@ -10,7 +10,9 @@ rule is one module and one yaml, with no edit to them. ``ADHDP`` (``adhdp.py``) 
 The state is a dict of tensors (a pytree: ``torch.compile`` and checkpoints take it whole), typed by
 ``State``: the trainer and the trials protocol read ``x``, ``step``, ``failures``, ``trial_steps`` and
 ``diverged``, and write ``params["critic"]`` and ``params["actor"]`` back into the controller; a rule
-adds what it needs (a buffer, a matrix, another model's weights).
+adds what it needs (a buffer, a matrix, another model's weights). Every entry but the ``SHARED`` ones
+holds the learners on its first axis, and a step treats each learner apart from the others (its
+random draws hash its number, ``ids``), so the trainer may step the learners in blocks.
 """
 
 from __future__ import annotations
@@ -23,16 +25,20 @@ import torch
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.plants.base import EulerLagrangePlant
 
+# the state's entries that every learner shares; all others have the learners on their first axis
+SHARED = frozenset({"seed", "hyper", "plant", "step", "writes"})
+
 
 class State(TypedDict, total=False):
     """The learning state's entries (a dict at run time, so ``torch.compile`` and checkpoints take it as
-    a pytree). The first nine every rule keeps; the rest belong to one option. A rule with more to keep
+    a pytree). The first ten every rule keeps; the rest belong to one option. A rule with more to keep
     puts it in ``params`` (a model's weights, as GrHDP's ``reference``) or ``hyper`` (a float setting),
     or declares a subclass of this with its own keys."""
 
     seed: torch.Tensor  # 0-dim: every random draw is a hash of it (slvsc_torch.rng)
     hyper: dict[str, torch.Tensor]  # the float settings, 0-dim float64 (one graph for every value)
     plant: dict[str, torch.Tensor]  # the plant's physical parameters, likewise
+    ids: torch.Tensor  # (N,) long: each learner's number, which its random draws hash
     x: torch.Tensor  # (N, 2n) plant states
     step: torch.Tensor  # 0-dim: sampling steps so far
     failures: torch.Tensor  # (N,) failed trials so far
@@ -62,4 +68,5 @@ class LearningRule(ABC):
     @abstractmethod
     def step(self, state: State, learn: bool = True) -> tuple[State, dict[str, torch.Tensor]]:
         """The state one sampling step on (a pure function: no tensor changed in place) and the step's
-        record (``x`` reached, ``s``, ``U``, ``u``, ``failed``, ``J``, ``e_c``, ``e_a``: per learner)."""
+        record (``x`` reached, ``s``, ``U``, ``u``, ``failed``, ``J``, ``e_c``, ``e_a``: per learner,
+        learners first)."""

@@ -8,15 +8,45 @@ from __future__ import annotations
 
 import time
 from collections.abc import Hashable
+from typing import cast
 
 import torch
 from torch._higher_order_ops import while_loop
-from torch.utils._pytree import tree_flatten, tree_unflatten
+from torch.utils._pytree import tree_flatten, tree_map, tree_unflatten
 
 from slvsc_torch.compiling import compile_step
-from slvsc_torch.learning.rule import LearningRule
+from slvsc_torch.learning.rule import SHARED, LearningRule, State
 
 CHUNK = 50  # the most sampling steps one call of the compiled step advances
+# on the CPU, the most learners one call steps; more run in blocks of this many, one after the other
+# (docs/results.md: 65,536 learners in blocks of 1024 learn 4 times as fast as all in one call)
+BLOCK = 1024
+
+
+def split(state: State, size: int) -> list[State]:
+    """``state``'s learners in blocks of ``size`` (views; the last block may be smaller), each block a
+    state of its own: the ``SHARED`` entries are every block's, the others sliced on their first axis."""
+    n = state["ids"].shape[0]
+    if n <= size:
+        return [state]
+    return [
+        cast(
+            State,
+            {k: v if k in SHARED else tree_map(lambda t, a=a: t[a : a + size], v) for k, v in state.items()},
+        )
+        for a in range(0, n, size)
+    ]
+
+
+def join(blocks: list) -> dict:
+    """The inverse of ``split`` (of a state, or of per-learner records): the blocks' learners in order,
+    and the first block's ``SHARED`` entries."""
+    if len(blocks) == 1:
+        return blocks[0]
+    return {
+        k: v if k in SHARED else tree_map(lambda *ts: torch.cat(ts), *(b[k] for b in blocks))
+        for k, v in blocks[0].items()
+    }
 
 
 class Trainer:
@@ -31,11 +61,25 @@ class Trainer:
     step's numbers to round-off (tests/test_engine.py); over many float32 steps a rounding
     difference can flip a bang-bang decision, so a compiled run and an eager run of the same seed
     agree in their statistics, not bit for bit (each is bit-for-bit reproducible, and so is a run
-    resumed with the same ``compile``, whatever the calls' ``k``).
+    resumed with the same ``compile``, whatever the calls' ``k``). More than ``block`` learners
+    step in blocks of ``block``, one call each: a block's tensors stay in the core's cache
+    through the call's steps, where all of 65,536 learners' would not, and every learner count that
+    is a multiple of ``block`` runs one compiled graph. The learners never interact (the rule's contract,
+    ``learning/rule.py``), so blocks change no bit (tests/test_trainer.py).
     """
 
-    def __init__(self, rule: LearningRule, compile: bool = False, share: Hashable | None = None) -> None:
+    def __init__(
+        self,
+        rule: LearningRule,
+        compile: bool = False,
+        share: Hashable | None = None,
+        block: int | None = None,
+    ) -> None:
         self.rule = rule
+        # learners per call, so that a block's tensors stay in the core's cache; None: BLOCK on the
+        # CPU, all at once on an accelerator (whose kernels want every learner)
+        cpu = torch.device(rule.device).type == "cpu"
+        self.block = int(block) if block is not None else BLOCK if cpu else rule.controller.n_learners
         self.controller = rule.controller
         self.compiled = bool(compile)
         self.share = share  # trainers of one key share dynamo's cache (compiling.compile_step)
@@ -65,7 +109,13 @@ class Trainer:
     def _fn(self, learn: bool):
         fn = self._fns.get(learn)
         if fn is None:
-            fn = self._compiled(learn) if self.compiled else self._eager(learn)
+            one = self._compiled(learn) if self.compiled else self._eager(learn)
+
+            def fn(state, k):  # one call per block of learners (compiled: one graph per block size)
+                out = [one(block, k) for block in split(state, self.block)]
+                record = None if out[0][2] is None else join([o[2] for o in out])
+                return join([o[0] for o in out]), out[0][1], record  # learner 0 is the first block's
+
             if self.compiled:
                 t0 = time.perf_counter()
                 fn(self.state, 0)  # compile now, result discarded: the step is pure
@@ -86,19 +136,20 @@ class Trainer:
         return run
 
     def _compiled(self, learn: bool):
-        """``(state, k) -> (state, trajectory, record)`` compiled, the step inside a ``while_loop``."""
+        """``(block, k) -> (block, trajectory, record)`` compiled, the step inside a ``while_loop``."""
         step = self.rule.step
-        leaves, spec = tree_flatten(self.state)
-        _, probe = step(self.state, learn)  # the record's structure (one eager step, result discarded)
+        first = split(self.state, self.block)[0]  # the graph steps one block of learners
+        leaves, spec = tree_flatten(first)
+        _, probe = step(first, learn)  # the record's structure (one eager step, result discarded)
         rec_leaves, rec_spec = tree_flatten(probe)
-        rec_like = [(r.shape, r.dtype) for r in rec_leaves]
+        rec_like = [(r.shape[1:], r.dtype) for r in rec_leaves]  # per learner
         n_state = len(leaves)
 
         def chunk(k, *leaves):
             state = tree_unflatten(list(leaves), spec)
             x = state["x"]
             traj = torch.zeros(CHUNK, x.shape[-1], dtype=x.dtype, device=x.device)
-            rec = [torch.zeros(shape, dtype=dtype, device=x.device) for shape, dtype in rec_like]
+            rec = [torch.zeros(len(x), *shape, dtype=dtype, device=x.device) for shape, dtype in rec_like]
             rows = torch.arange(CHUNK, device=x.device)
 
             def body(i, traj, *carry):
@@ -167,5 +218,7 @@ class Trainer:
 
         if "plant" not in state and "plant" in self.state:  # saved before the plant's parameters
             state = {**state, "plant": self.state["plant"]}  # joined the state: the config's plant
+        if "ids" not in state:  # saved before the learners' numbers joined the state: 0 to N - 1
+            state = {**state, "ids": self.state["ids"]}
         self.state = move(self.state, state, "state")
         self.write_back()
