@@ -162,6 +162,17 @@ def test_learners_stepped_in_blocks_are_the_same_learners_stepped_together(case,
     assert len(flat_w) == len(flat_b) and all(torch.equal(a, b) for a, b in zip(flat_w, flat_b, strict=True))
 
 
+def test_a_checkpoint_saved_before_the_learners_numbers_joined_the_state_numbers_them_0_to_n():
+    trainer = make_trainer("linear-surface")
+    trainer.learn_steps(5)
+    old = {k: v for k, v in trainer.state_dict().items() if k != "ids"}
+    fresh = make_trainer("linear-surface")
+    fresh.load_state_dict(old)
+    assert torch.equal(fresh.state["ids"], torch.arange(N))
+    fresh.learn_steps(20), trainer.learn_steps(20)
+    assert torch.equal(fresh.x, trainer.x) and trainer.failures.sum() > 0
+
+
 @pytest.mark.slow  # compiles its own graph (about a minute on 2 cores)
 def test_the_compiled_step_runs_si_and_wangs_cycles_as_the_eager_step_ends_them():
     """The eager step ends a sampling step's cycles once every learner is below its threshold; the
