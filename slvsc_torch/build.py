@@ -59,7 +59,7 @@ def use_compile(cfg: Config, learner_steps: int) -> bool:
 # and whether exploration is on, change a graph, and stay in the key)
 _VALUES = ("seed", "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "learn_s",
            "resume", "init_from", "compile", "log", "checkpoint", "protocol")  # fmt: skip
-_SET_OR_NOT = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"))
+_SET_OR_NOT = (("failure", "cost"), ("critic", "stop"), ("actor", "stop"), ("actor", "explore_s"))
 
 
 def graph_key(cfg: Config) -> dict:

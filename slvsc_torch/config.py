@@ -96,6 +96,7 @@ class ActorConfig:
     stop: float | None = RULE.actor_stop  # a learner's cycles end once its E_a = J^2/2 < stop (Si: 0.005)
     loss: str = RULE.actor_loss  # E_a = J^2 / 2 (Eq. 17) or "J"
     explore: float = RULE.actor_explore  # probability of flipping an applied force, during learning only
+    explore_s: float | None = RULE.actor_explore_s  # flips only in each trial's first this many s (null: all)
     update_on_failure: bool = RULE.actor_update_on_failure  # also update on the failing step (the paper's)
 
 

@@ -360,3 +360,21 @@ def test_a_one_transition_replay_buffer_replays_the_current_transition():
     b = one.update(one.init_state(), x, u, x_next, U, failed)["params"]
     for k in ("critic", "actor"):
         torch.testing.assert_close(b[k]["W"], a[k]["W"], rtol=1e-12, atol=1e-15)
+
+
+def test_exploration_limited_to_the_start_of_each_trial_flips_there_and_nowhere_else():
+    """``actor_explore_s``: with every force flipped (``actor_explore=1``), the applied force is the
+    opposite of the action model's while the trial under way is shorter than ``actor_explore_s`` (2.5
+    sampling steps: its steps 0, 1 and 2), and the action model's own after; a restart flips again."""
+    ctrl = linear_surface_controller()
+    rule = rule_for(ctrl, actor_explore=1.0, actor_explore_s=2.5 * CartPole().tau)
+    state, seen = rule.init_state(), []
+    for _ in range(60):
+        own = ctrl.act(state["x"])
+        early = state["trial_steps"] < 3
+        state, rec = rule.step(state, learn=False)
+        torch.testing.assert_close(rec["u"], torch.where(early.unsqueeze(-1), -own, own), rtol=0, atol=0)
+        seen.append(early)
+    seen = torch.stack(seen)
+    assert seen.any() and (~seen).any()  # both kinds of step were checked
+    assert seen[3:].any()  # a restart (trial_steps back to 0) flipped again

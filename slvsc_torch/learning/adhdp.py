@@ -28,7 +28,10 @@ default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure
 
 - ``actor_explore > 0``: during learning only, each actuator's applied force is replaced by the other
   element of ``{-F_i, +F_i}`` with this probability. A deterministic bang-bang action leaves the
-  critic's ``u`` dependence (Eq. 14, 18) unobserved near most states.
+  critic's ``u`` dependence (Eq. 14, 18) unobserved near most states. ``actor_explore_s``: the flips
+  happen only in the first ``actor_explore_s`` seconds of each trial (None: all along). Si and Wang
+  explore by no flips at all; this project's reading, for learning that goes on long after a trial
+  holds (docs/results.md, the 600,000-step criterion, measures it).
 - ``critic_replay > 0``: a per-learner ring buffer of the last ``critic_replay`` transitions already
   seen; every critic and action cycle then applies Eq. (16)/(18) to the mean error over the current
   transition plus ``critic_replay_batch - 1`` transitions drawn from that buffer (targets recomputed
@@ -87,7 +90,7 @@ CRITIC_RULES = ("sgd", "rls")
 # float settings, tensors of the state (None: not used)
 HYPER = (
     "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "failure_cost",
-    "actor_explore", "critic_stop", "actor_stop",
+    "actor_explore", "actor_explore_s", "critic_stop", "actor_stop",
 )  # fmt: skip
 
 
@@ -117,6 +120,7 @@ class ADHDPSettings:
     actor_stop: float | None = None  # a learner's action cycles stop once its E_a is below this
     actor_loss: str = "half_square"
     actor_explore: float = 0.05  # probability of flipping an applied force, while learning
+    actor_explore_s: float | None = None  # flips only in each trial's first this many seconds (None: all)
     actor_update_on_failure: bool = False  # also update the action model on the step that fails
     failure_cost: float | None = 10.0  # Bellman target of a failed step; None: bootstrap (paper silent)
     noise: Noise = Noise()  # actuator and sensor noise (slvsc_torch/noise.py); none by default
@@ -136,6 +140,8 @@ class ADHDPSettings:
         for name in ("critic_stop", "actor_stop", "failure_cost"):
             if getattr(self, name) is not None:
                 non_negative(p(name), getattr(self, name))
+        if self.actor_explore_s is not None:
+            positive(p("actor_explore_s"), self.actor_explore_s)
         non_negative(p("critic_replay"), self.critic_replay)
         one_of(p("critic_bellman"), self.critic_bellman, BELLMAN)
         one_of(p("critic_rule"), self.critic_rule, CRITIC_RULES)
@@ -276,10 +282,14 @@ class ADHDP(LearningRule):
         draw = NoiseDraw(level, seed, ids, step.expand_as(ids))
         flip = None
         if st.actor_explore > 0.0:
-            explore = state["hyper"]["actor_explore"]
+            explore, h = state["hyper"]["actor_explore"], state["hyper"]
 
             def flip(u):
-                return torch.where(self._explore_draw(seed, step, ids, u) < explore.to(u.dtype), -u, u)
+                flipped = self._explore_draw(seed, step, ids, u) < explore.to(u.dtype)
+                if "actor_explore_s" in h:  # only early in the trial under way
+                    early = state["trial_steps"].double() * self.plant.tau < h["actor_explore_s"]
+                    flipped = flipped & early.unsqueeze(-1)
+                return torch.where(flipped, -u, u)
 
         # compiled, the plant's parameters come from the state (one graph for every true plant);
         # eager, the plant itself steps (the same bits, and a plant that keeps state of its own works)
