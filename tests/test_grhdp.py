@@ -104,3 +104,28 @@ def test_bad_grhdp_arguments_are_one_line():
         build_trainer(cfg, plant, build_controller(cfg, plant))
     with pytest.raises(ConfigError, match="rule._target_"):
         small_config(rule={"_target_": "slvsc_torch.plants.CartPole"})
+
+
+def test_grhdp_learners_stepped_in_blocks_are_the_learners_stepped_together():
+    """The reference network's weights are per learner like the others: blocks of 2 and 1 change no bit."""
+    from torch.utils._pytree import tree_flatten
+
+    from slvsc_torch.learning.trainer import Trainer
+
+    def trainer(block):
+        models = RawLinearCritic(3, state_dim=5), RawLinearActor(3, state_dim=4)
+        ctrl = SelfLearningController(*models, OutputMap(F, "bang_bang", "tanh"), 10.0, [2.0, 12.0]).double()
+        ctrl.critic.init_parameters(1, torch.arange(3), 100, 0.3)
+        ctrl.actor.init_parameters(1, torch.arange(3), 200, 0.3)
+        rule = GrHDP(ctrl, CartPole(), ADHDPSettings(actor_explore=0.2), dtype=torch.float64, lr_reference=LF,
+                     reference={"_target_": "slvsc_torch.control.critic.RawLinearCritic"})  # fmt: skip
+        return Trainer(rule, block=block)
+
+    whole, blocks = trainer(3), trainer(2)
+    for _ in range(3):
+        whole.learn_steps(20), blocks.learn_steps(20)
+    a, b = tree_flatten(whole.state)[0], tree_flatten(blocks.state)[0]
+    assert whole.failures.sum() > 0 and all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not torch.equal(
+        whole.state["params"]["reference"]["W"], trainer(3).state["params"]["reference"]["W"]
+    )
