@@ -19,7 +19,7 @@ from slvsc_torch.learning.rule import SHARED, LearningRule, State
 
 CHUNK = 50  # the most sampling steps one call of the compiled step advances
 # on the CPU, the most learners one call steps; more run in blocks of this many, one after the other
-# (docs/results.md: 65,536 learners in blocks of 1024 learn 4 times as fast as all in one call)
+# (docs/results.md: 65,536 learners in blocks of 1024 learn about 4 times as fast as in one call)
 BLOCK = 1024
 
 
@@ -65,7 +65,7 @@ class Trainer:
     step in blocks of ``block``, one call each: a block's tensors stay in the core's cache
     through the call's steps, where all of 65,536 learners' would not, and every learner count that
     is a multiple of ``block`` runs one compiled graph. The learners never interact (the rule's contract,
-    ``learning/rule.py``), so blocks change no bit (tests/test_trainer.py).
+    ``learning/rule.py``), so blocks change no bit (tests/test_engine.py).
     """
 
     def __init__(
