@@ -30,8 +30,8 @@ default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure
   element of ``{-F_i, +F_i}`` with this probability. A deterministic bang-bang action leaves the
   critic's ``u`` dependence (Eq. 14, 18) unobserved near most states. ``actor_explore_s``: the flips
   happen only in the first ``actor_explore_s`` seconds of each trial (None: all along). Si and Wang
-  explore by no flips at all; this project's reading, for learning that goes on long after a trial
-  holds (docs/results.md, the 600,000-step criterion, measures it).
+  do not flip at all; this is the project's option for learning that goes on long after a trial
+  holds (docs/results.md measures it on the 600,000-step criterion).
 - ``critic_replay > 0``: a per-learner ring buffer of the last ``critic_replay`` transitions already
   seen; every critic and action cycle then applies Eq. (16)/(18) to the mean error over the current
   transition plus ``critic_replay_batch - 1`` transitions drawn from that buffer (targets recomputed
