@@ -282,7 +282,8 @@ class ADHDP(LearningRule):
         draw = NoiseDraw(level, seed, ids, step.expand_as(ids))
         flip = None
         if st.actor_explore > 0.0:
-            explore, h = state["hyper"]["actor_explore"], state["hyper"]
+            h = state["hyper"]
+            explore = h["actor_explore"]
 
             def flip(u):
                 flipped = self._explore_draw(seed, step, ids, u) < explore.to(u.dtype)

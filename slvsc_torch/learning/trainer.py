@@ -38,13 +38,13 @@ def split(state: State, size: int) -> list[State]:
     ]
 
 
-def join(blocks: list) -> dict:
-    """The inverse of ``split`` (of a state, or of per-learner records): the blocks' learners in order,
-    and the first block's ``SHARED`` entries."""
+def join(blocks: list, shared: frozenset = SHARED) -> dict:
+    """The inverse of ``split``: the blocks' learners in order, and the first block's ``shared``
+    entries (none for the step's records, which are all per learner)."""
     if len(blocks) == 1:
         return blocks[0]
     return {
-        k: v if k in SHARED else tree_map(lambda *ts: torch.cat(ts), *(b[k] for b in blocks))
+        k: v if k in shared else tree_map(lambda *ts: torch.cat(ts), *(b[k] for b in blocks))
         for k, v in blocks[0].items()
     }
 
@@ -113,7 +113,7 @@ class Trainer:
 
             def fn(state, k):  # one call per block of learners (compiled: one graph per block size)
                 out = [one(block, k) for block in split(state, self.block)]
-                record = None if out[0][2] is None else join([o[2] for o in out])
+                record = None if out[0][2] is None else join([o[2] for o in out], shared=frozenset())
                 return join([o[0] for o in out]), out[0][1], record  # learner 0 is the first block's
 
             if self.compiled:
