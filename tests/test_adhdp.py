@@ -378,3 +378,17 @@ def test_exploration_limited_to_the_start_of_each_trial_flips_there_and_nowhere_
     seen = torch.stack(seen)
     assert seen.any() and (~seen).any()  # both kinds of step were checked
     assert seen[3:].any()  # a restart (trial_steps back to 0) flipped again
+
+
+def test_default_exploration_limit_is_the_papers_30_s_so_a_30_s_run_flips_all_along():
+    """The default ``actor_explore_s`` (30 s, the paper's learning time): a trial's last step of a 30-s
+    run (step 1499 at 0.02 s) still flips, and a step of a trial that has lasted 30 s does not."""
+    ctrl = linear_surface_controller()
+    rule = rule_for(ctrl, actor_explore=1.0)
+    assert rule.settings.actor_explore_s == 30.0
+    state = rule.init_state()
+    own = ctrl.act(state["x"])
+    for trial_steps, flipped in ((1499, True), (1500, False)):
+        at = dict(state, trial_steps=torch.full_like(state["trial_steps"], trial_steps))
+        _, rec = rule.step(at, learn=False)
+        torch.testing.assert_close(rec["u"], -own if flipped else own, rtol=0, atol=0)

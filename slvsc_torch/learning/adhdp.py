@@ -23,15 +23,17 @@ A failed trial (the paper is silent; as in Si and Wang 2001) ends with the fixed
 The paper's Eq. (15) is written with the indices shifted (``e_c(n+1) = B J(n) - J(n+1)``); the
 standard temporal-difference reading above is what its Eq. (13) iteration means.
 
-Options beyond the paper (off by default, except the three that docs/results.md measured into the
-default: ``actor_explore=0.05``, ``actor_update_on_failure=False`` and ``failure_cost=10``):
+Options beyond the paper (off by default, except the four that docs/results.md measured into the
+default: ``actor_explore=0.05`` within ``actor_explore_s=30``, ``actor_update_on_failure=False`` and
+``failure_cost=10``):
 
 - ``actor_explore > 0``: during learning only, each actuator's applied force is replaced by the other
   element of ``{-F_i, +F_i}`` with this probability. A deterministic bang-bang action leaves the
   critic's ``u`` dependence (Eq. 14, 18) unobserved near most states. ``actor_explore_s``: the flips
   happen only in the first ``actor_explore_s`` seconds of each trial (None: all along). Si and Wang
-  do not flip at all; this is the project's option for learning that goes on long after a trial
-  holds (docs/results.md measures it on the 600,000-step criterion).
+  do not flip at all. The default, 30 s, is the paper's learning time, so a 30-s run flips as if
+  there were no limit, while a learner that goes on learning long after a trial holds stops
+  flipping in it (without the limit no learner held 600,000 steps; docs/results.md measures it).
 - ``critic_replay > 0``: a per-learner ring buffer of the last ``critic_replay`` transitions already
   seen; every critic and action cycle then applies Eq. (16)/(18) to the mean error over the current
   transition plus ``critic_replay_batch - 1`` transitions drawn from that buffer (targets recomputed
@@ -120,7 +122,7 @@ class ADHDPSettings:
     actor_stop: float | None = None  # a learner's action cycles stop once its E_a is below this
     actor_loss: str = "half_square"
     actor_explore: float = 0.05  # probability of flipping an applied force, while learning
-    actor_explore_s: float | None = None  # flips only in each trial's first this many seconds (None: all)
+    actor_explore_s: float | None = 30.0  # flips only in each trial's first this many seconds (None: all)
     actor_update_on_failure: bool = False  # also update the action model on the step that fails
     failure_cost: float | None = 10.0  # Bellman target of a failed step; None: bootstrap (paper silent)
     noise: Noise = Noise()  # actuator and sensor noise (slvsc_torch/noise.py); none by default
