@@ -138,6 +138,10 @@ class EulerLagrangePlant:
     def check_spec(self) -> None:
         """One ``ValueError`` line for a spec entry of the wrong length or value."""
         n, m = self.n_coords, self.input_matrix.shape[-1]
+        # B's entries as numbers for generalized_force: a tensor literal there would be a constant of
+        # the compiled graph, which torch 2.13's C++ wrapper leaves undeclared inside a while_loop
+        # (a CppCompileError for the acrobot and the triple link before this)
+        self.input_rows = tuple(tuple(float(b) for b in row) for row in self.input_matrix.tolist())
         sizes = {"input_limits": (m, "actuator"), "failure_limits": (2 * n, "state"),
                  "init_half_width": (2 * n, "state"), "target_band": (n, "coordinate")}  # fmt: skip
         if self.tuned_surface is not None and len(self.tuned_surface[1]) != n:
@@ -208,8 +212,9 @@ class EulerLagrangePlant:
 
     def generalized_force(self, a: torch.Tensor) -> torch.Tensor:
         """``u = B a``: actuator command ``(..., m)`` to generalized force ``(..., n)``."""
-        B = self.input_matrix.to(dtype=a.dtype, device=a.device)
-        return a @ B.transpose(-1, -2)
+        rows = self.__dict__.get("input_rows") or self.input_matrix.tolist()  # check_spec sets it
+        zero = torch.zeros_like(a[..., 0])
+        return torch.stack([sum((a[..., j] * b for j, b in enumerate(row) if b), zero) for row in rows], -1)
 
     # --- Eq. (2) ---------------------------------------------------------------------------------
     def el_accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:

@@ -106,7 +106,8 @@ class TwoLinkArm(EulerLagrangePlant):
 
     def configuration(self, x1: torch.Tensor) -> torch.Tensor:
         """The absolute joint angles ``q = q_target + x1`` (Section 3's shift of coordinates)."""
-        return x1 + torch.tensor(self.target, dtype=x1.dtype, device=x1.device)
+        # the target's angles as numbers, not a tensor literal (a constant of a compiled graph)
+        return torch.stack([x1[..., i] + t for i, t in enumerate(self.target)], -1)
 
     def mass_matrix(self, q: torch.Tensor) -> torch.Tensor:
         m2, l1, lc2, I2 = self.m2, self.l1, self.lc2, self.I2
