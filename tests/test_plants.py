@@ -11,7 +11,7 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from torch._functorch.aot_autograd import aot_module_simplified, make_boxed_func
+from torch.fx.experimental.proxy_tensor import make_fx
 
 from slvsc_torch.plants import Acrobot, CartPole, Pendulum, TripleLinkCartPole, TwoLinkArm
 
@@ -80,26 +80,16 @@ def test_the_step_is_differentiable(name):
 
 
 @pytest.mark.parametrize("name", sorted(PLANTS))
-def test_a_compiled_step_holds_no_tensor_constant(name):
-    """dynamo's graph of a step reads nothing but its inputs: a tensor built from literals inside the
-    step (``B`` of Eq. 1 was one) is a constant of the graph, which torch 2.13's C++ wrapper leaves
-    undeclared inside a ``while_loop`` (a CppCompileError for the acrobot and the triple link)."""
+def test_a_traced_step_holds_no_tensor_constant(name):
+    """The graph of a step (``make_fx``, the tracing that AOTAutograd does for inductor) reads nothing
+    but its inputs: a tensor built from literals inside the step (``B`` of Eq. 1 was one) is a
+    constant of the graph, which torch 2.13's C++ wrapper leaves undeclared inside a ``while_loop``
+    (a CppCompileError for the acrobot and the triple link)."""
     plant = PLANTS[name]()
     x, a = states(plant, 3, n=2, scale=0.1), torch.full((2, plant.n_inputs), 0.5, dtype=F64)
-    graphs = []
-
-    def backend(gm, example_inputs):  # AOTAutograd's graph, where inductor meets the constants
-        def forward(graph, inputs):
-            graphs.append(graph)
-            return make_boxed_func(graph.forward)
-
-        return aot_module_simplified(gm, example_inputs, fw_compiler=forward)
-
-    torch._dynamo.reset()
-    out = torch.compile(plant.step, backend=backend, fullgraph=True)(x, a)
-    torch.testing.assert_close(out, plant.step(x, a), rtol=0, atol=0)
-    constants = [n.target for g in graphs for n in g.graph.nodes if n.op == "get_attr"]
-    assert graphs and not constants
+    graph = make_fx(lambda x, a: plant.step(x, a))(x, a)
+    torch.testing.assert_close(graph(x, a), plant.step(x, a), rtol=0, atol=0)
+    assert [n.target for n in graph.graph.nodes if n.op == "get_attr"] == []
 
 
 def test_the_pendulum_steps_as_gymnasiums_pendulum_v1():
