@@ -4,6 +4,7 @@ python scripts/diagnose.py fixed                 # u = F sign(s1 + a s2) for sev
 python scripts/diagnose.py checkpoint PATH       # surface action models: success by sign of w2/w1
 python scripts/diagnose.py learning [OVERRIDE ...]  # what the failing learners saw while learning
                                                   # (Hydra overrides, as train.py's: critic=mlp seed=3)
+python scripts/diagnose.py long --seconds 3000 noise.actuator_uniform=0.1  # learning that never stops
 """
 
 from __future__ import annotations
@@ -124,6 +125,48 @@ def learning(overrides: list[str]) -> None:
     print(f"\nsuccess {r.success.float().mean():.3f} over {cfg.learners} learners, seed {cfg.seed}")
 
 
+def long_run(seconds: float, window: float, overrides: list[str]) -> None:
+    """Learners that keep learning and restarting (the trials protocol without its stop), for
+    ``seconds`` of plant time: per ``window``, the failures per learner by the limit crossed and the
+    mean |weight| of each model (do the weights settle?). Compiled unless ``compile=`` says otherwise:
+    the run is long, and ``compile=auto`` runs a shape's first run eagerly."""
+    from slvsc_torch.build import use_compile
+
+    cfg = compose(["compile=always", *overrides])
+    plant = build_plant(cfg)
+    ctrl = build_controller(cfg, plant)
+    n_steps, per = int(round(seconds / plant.tau)), int(round(window / plant.tau))
+    if n_steps < 1 or per < 1:
+        raise ConfigError(f"--seconds {seconds} and --window {window} must each be at least one step")
+    trainer = build_trainer(cfg, plant, ctrl, compile=use_compile(cfg, cfg.learners * n_steps))
+    limits = plant.failure_limits_tensor(trainer.x)
+    names = [*plant.state_names, "non-finite"]
+    print(f"| plant time (s) | failures per learner | by limit crossed ({', '.join(names)}) "
+          "| mean abs critic weight | mean abs action weight |\n|---|---|---|---|---|")  # fmt: skip
+    crossed = torch.zeros(len(names))
+    seen = 0
+    for k in range(1, n_steps + 1):
+        rec = trainer.learn_step(record=True)
+        if rec["failed"].any():
+            x = rec["x"][rec["failed"]]
+            crossed[:-1] += (x.abs() > limits).sum(0).to(crossed)
+            crossed[-1] += (~x.isfinite().all(-1)).sum().to(crossed)
+        if k % per == 0 or k == n_steps:
+            total = int(trainer.failures.sum())
+            w = [_mean_abs(trainer.state["params"][m]) for m in ("critic", "actor")]
+            by = ", ".join(f"{v:.2f}" for v in (crossed / cfg.learners).tolist())
+            rate = (total - seen) / cfg.learners
+            print(f"| {k * plant.tau:.0f} | {rate:.2f} | {by} | {w[0]:.3f} | {w[1]:.3f} |", flush=True)
+            seen = total
+            crossed.zero_()
+
+
+def _mean_abs(params: dict) -> float:
+    if not params:
+        return float("nan")
+    return torch.cat([p.abs().reshape(-1) for p in params.values()]).mean().item()
+
+
 def _surface(cfg) -> bool:
     return cfg.actor.model is not None and cfg.actor.model["_target_"].endswith(".SurfaceActor")
 
@@ -142,6 +185,10 @@ def main(argv=None) -> int:
     c.add_argument("path")
     e = sub.add_parser("learning")
     e.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. seed=100 critic=mlp)")
+    g = sub.add_parser("long")
+    g.add_argument("--seconds", type=float, default=3000.0, help="plant time of learning")
+    g.add_argument("--window", type=float, default=200.0, help="plant time per printed row")
+    g.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. noise.actuator_uniform=0.1)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
     try:
@@ -149,6 +196,8 @@ def main(argv=None) -> int:
             fixed(args.learners, args.seed)
         elif args.what == "checkpoint":
             from_checkpoint(args.path)
+        elif args.what == "long":
+            long_run(args.seconds, args.window, args.overrides)
         else:
             learning(args.overrides)
     except (CheckpointError, ConfigError) as exc:

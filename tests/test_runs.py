@@ -105,6 +105,23 @@ def test_diagnose_learning_accounts_for_every_learner_and_refuses_unknown_keys()
     assert bad.returncode == 2 and "gama" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
+def test_diagnose_long_counts_each_failure_under_a_limit_it_crossed_and_refuses_a_zero_window():
+    proc = run_script("diagnose.py", "long", "--seconds", "4", "--window", "2", "learners=5", "compile=never")
+    rows = [
+        line.split("|")[1:-1]
+        for line in proc.stdout.splitlines()
+        if line.startswith("| ") and "---" not in line
+    ]
+    body = rows[1:]
+    assert [float(r[0]) for r in body] == [2.0, 4.0]
+    fails = [float(r[1]) for r in body]
+    assert sum(fails) > 0  # a fresh learner fails within its first seconds (the rows below check the rest)
+    for r, f in zip(body, fails, strict=True):  # every failure crossed one limit at least (or was non-finite)
+        assert sum(float(v) for v in r[2].split(",")) >= f - 1e-9
+    bad = run_script("diagnose.py", "long", "--window", "0", check=False)
+    assert bad.returncode == 2 and "--window" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
 def test_diagnose_refuses_a_missing_checkpoint_in_one_line(tmp_path):
     proc = run_script("diagnose.py", "checkpoint", str(tmp_path / "none.pt"), check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
