@@ -1,6 +1,6 @@
 """Why learners fail: fixed sliding-mode laws through the protocol, and the learned cart-loop sign.
 
-python scripts/diagnose.py fixed                 # u = F sign(s1 + a s2) for several a
+python scripts/diagnose.py fixed [--a A,A,...] [OVERRIDE ...]  # u = F sign(s1 + a s2) for several a
 python scripts/diagnose.py checkpoint PATH       # surface action models: success by sign of w2/w1
 python scripts/diagnose.py learning [OVERRIDE ...]  # what the failing learners saw while learning
                                                   # (Hydra overrides, as train.py's: critic=mlp seed=3)
@@ -15,31 +15,45 @@ import sys
 import torch
 
 from slvsc_torch.build import build_controller, build_plant, build_trainer, run_evaluation
-from slvsc_torch.config import ConfigError, compose, validate
+from slvsc_torch.config import ConfigError, compose, noise_of, validate
+from slvsc_torch.control.surface import sliding_surface
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
 
 
 class FixedLaw:
-    """``u = F sign(s1 + a s2)`` for every learner, shaped like a SelfLearningController for evaluate()."""
+    """``u = F sign(s1 + a s2)`` for every learner, shaped like a SelfLearningController for evaluate().
 
-    def __init__(self, n: int, a: float, c0: float, delta, force: float) -> None:
-        self.n_learners, self.a, self.c0, self.force = n, a, c0, force
-        self.delta = torch.tensor(delta)
+    ``a`` is a tensor, so that a compiled evaluation serves every value set in it (``a.fill_``)."""
+
+    def __init__(self, n: int, c0, force: float, device: str = "cpu") -> None:
+        self.n_learners, self.c0, self.force = n, c0, force
+        self.device = torch.device(device)
+        self.a = torch.zeros((), dtype=torch.float64, device=self.device)
 
     def act(self, x: torch.Tensor) -> torch.Tensor:
-        s = self.c0 * x[..., :2] + x[..., 2:]
-        v = s[..., 0] + self.a * s[..., 1]
+        s = sliding_surface(x, self.c0)
+        v = s[..., 0] + self.a.to(x.dtype) * s[..., 1]
         return torch.where(v >= 0, self.force, -self.force).to(x.dtype).unsqueeze(-1)
 
 
-def fixed(learners: int, seed: int) -> None:
-    cfg = compose([f"learners={learners}", f"seed={seed}"])
+A_VALUES = (-0.1, -0.01, 0.0, 0.005, 0.01, 0.05, 0.1, 0.3, 0.4, 0.5, 1.0)
+
+
+def fixed(a_values: list[float], overrides: list[str]) -> None:
+    """Each fixed law ``u = F sign(s1 + a s2)`` through the evaluation protocol of the config (Hydra
+    ``overrides``: the surface, the noise, the episodes' length), every learner the same law."""
+    cfg = compose(["learners=200", "seed=0", *overrides])
     plant = build_plant(cfg)
-    print("| a | success | episodes failed |\n|---|---|---|")
-    for a in (-0.1, -0.01, 0.0, 0.005, 0.01, 0.05, 0.1, 0.3, 0.4, 0.5, 1.0):
-        law = FixedLaw(learners, a, cfg.surface.c0, cfg.surface.delta, plant.input_limits[0])
+    if plant.n_coords != 2 or plant.n_inputs != 1:
+        name = cfg.plant["_target_"]
+        raise ConfigError(f"plant={name!r} is not allowed; `fixed` needs 2 coordinates and 1 actuator")
+    print(f"c0 {cfg.surface.c0}, {cfg.eval.episodes} episodes of {cfg.eval.episode_s:g} s, noise "
+          f"{noise_of(cfg).active or 'none'}\n| a | success | episodes failed |\n|---|---|---|")  # fmt: skip
+    law = FixedLaw(cfg.learners, cfg.surface.c0, plant.input_limits[0], cfg.device)
+    for a in a_values:
+        law.a.fill_(a)
         r = run_evaluation(cfg, plant, law)
-        print(f"| {a} | {r.success.float().mean():.3f} | {r.failed.float().mean():.3f} |")
+        print(f"| {a:g} | {r.success.float().mean():.3f} | {r.failed.float().mean():.3f} |", flush=True)
 
 
 def from_checkpoint(path: str) -> None:
@@ -161,6 +175,13 @@ def long_run(seconds: float, window: float, overrides: list[str]) -> None:
             crossed.zero_()
 
 
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed; give numbers, comma-separated") from None
+
+
 def _mean_abs(params: dict) -> float:
     if not params:
         return float("nan")
@@ -179,8 +200,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="what", required=True)
     f = sub.add_parser("fixed")
-    f.add_argument("--learners", type=int, default=200)
-    f.add_argument("--seed", type=int, default=0)
+    f.add_argument("--a", type=_floats, default=list(A_VALUES), help="the laws' a, comma-separated")
+    f.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. eval.episode_s=12000)")
     c = sub.add_parser("checkpoint")
     c.add_argument("path")
     e = sub.add_parser("learning")
@@ -193,7 +214,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     try:
         if args.what == "fixed":
-            fixed(args.learners, args.seed)
+            fixed(args.a, args.overrides)
         elif args.what == "checkpoint":
             from_checkpoint(args.path)
         elif args.what == "long":

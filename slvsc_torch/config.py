@@ -65,8 +65,9 @@ class SurfaceConfig:
     # per coordinate. Each null is filled on its own (config.resolve_surface): from the plant's
     # tuned_surface (the cart-pole's: c0 = 10, delta = (2, 12); the paper's (2, 24) lets the cart
     # drift, docs/results.md), or for a plant without one from its spec (control/surface.py,
-    # surface_from_spec; a delta derived there is derived for the c0 in use)
-    c0: float | None = None
+    # surface_from_spec; a delta derived there is derived for the c0 in use). c0 is one number (the
+    # paper's) or a list of one slope per coordinate (control/surface.py, slope)
+    c0: Any = None
     delta: list[float] | None = None
 
 
@@ -202,7 +203,7 @@ class Config:
         plant = build_target("plant", self.plant)
         n = plant.n_coords
         if self.surface.c0 is not None:
-            _positive("surface.c0", self.surface.c0)
+            _slopes("surface.c0", self.surface.c0, n)
         if self.surface.delta is not None:
             _per_component("surface.delta", self.surface.delta, n, "generalized coordinate", _positive)
         c, a = self.critic, self.actor
@@ -332,7 +333,7 @@ def validate(data: dict) -> Config:
     return cfg
 
 
-def resolve_surface(cfg: Config) -> tuple[float, list[float]]:
+def resolve_surface(cfg: Config) -> tuple[float | list[float], list[float]]:
     """``(c0, delta)`` of ``cfg.surface`` with its nulls filled: each from the plant's
     ``tuned_surface`` if it has one, else derived from the plant's spec (``surface_from_spec``, with
     the critic's grid span)."""
@@ -505,6 +506,23 @@ def merge_overrides(saved: dict, composed: dict, explicit: list[str], allowed=No
 
 
 # --- range rules (the others are in slvsc_torch/errors.py) ----------------------------------------
+def _slopes(name: str, c0: Any, n: int) -> None:
+    """``c0``: one number > 0 or a list of ``n`` of them (one per generalized coordinate)."""
+    if isinstance(c0, (list, tuple)) and all(_is_number(v) for v in c0):
+        _per_component(name, list(c0), n, "generalized coordinate", _positive)
+    elif _is_number(c0):
+        _positive(name, c0)
+    else:
+        raise ConfigError(
+            f"{name}={c0!r} is not allowed; it must be a number > 0 or a list of {n} numbers > 0 "
+            "(one slope per generalized coordinate)"
+        )
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 def _per_component(name: str, values: list, n: int, what: str, check_each) -> None:
     if len(values) != n:
         raise ConfigError(

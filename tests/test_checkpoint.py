@@ -6,7 +6,7 @@ import pytest
 import torch
 
 import slvsc_torch
-from slvsc_torch.build import build_controller, build_plant, run_evaluation
+from slvsc_torch.build import build_controller, build_plant, describe, run_evaluation
 from slvsc_torch.config import validate
 from slvsc_torch.io import checkpoint as ckpt
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
@@ -147,3 +147,15 @@ def test_init_from_starts_a_run_from_a_checkpoints_learned_weights(trained, tmp_
     with pytest.raises(CheckpointError, match=r"init_from=.* does not fit this run's models") as info:
         train(other, tmp_path / "mismatch")
     assert "\n" not in str(info.value)
+
+
+def test_a_controller_with_one_slope_per_coordinate_loads_with_its_slopes(tmp_path):
+    # surface.c0 as a list (Eq. 3 per coordinate): the description keeps the list, and the loaded
+    # controller sees the state as the saved one does (s2 = 1 y + y', not 10 y + y')
+    cfg = small_config(**{"surface.c0": [10.0, 1.0], "surface.delta": [2.0, 1.2]})
+    ctrl = build_controller(cfg, build_plant(cfg))
+    save_checkpoint(tmp_path / "bare.pt", {"controller": ctrl.state_dict(), "models": describe(ctrl)})
+    loaded = slvsc_torch.load_controller(tmp_path / "bare.pt", learner=0).controller
+    x = torch.tensor([[0.05, 0.5, 0.1, -0.2]])  # (theta, y, theta', y')
+    assert loaded.c0 == [10.0, 1.0]
+    assert torch.allclose(loaded.observe(x, "s"), torch.tensor([[0.6 / 2.0, 0.3 / 1.2]]))

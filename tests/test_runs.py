@@ -122,6 +122,43 @@ def test_diagnose_long_counts_each_failure_under_a_limit_it_crossed_and_refuses_
     assert bad.returncode == 2 and "--window" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
+def _fixed_table(*args: str) -> dict[float, tuple[float, float]]:
+    """``diagnose.py fixed``'s rows: a -> (success, episodes failed)."""
+    proc = run_script("diagnose.py", "fixed", *args)
+    rows = [
+        line.split("|")[1:-1]
+        for line in proc.stdout.splitlines()
+        if line.startswith("| ") and "---" not in line
+    ]
+    return {float(r[0]): (float(r[1]), float(r[2])) for r in rows[1:]}
+
+
+def test_diagnose_fixed_holds_the_pole_with_the_right_cart_loop_sign_and_drops_it_with_the_wrong_one():
+    table = _fixed_table(
+        "--a=-0.5,0.1", "learners=8", "eval.episodes=1", "eval.episode_s=20", "compile=never"
+    )
+    assert table == {-0.5: (0.0, 1.0), 0.1: (1.0, 0.0)}
+    bad = run_script("diagnose.py", "fixed", "--a", "0.1,x", check=False)
+    assert bad.returncode == 2 and "--a" in bad.stderr
+
+
+@pytest.mark.slow
+def test_under_actuator_noise_a_fixed_law_holds_with_a_slope_per_coordinate_and_not_with_one():
+    # docs/results.md (600,000 steps): with one c0 = 10 the cart's s2 = 10 y + y' makes every fixed law
+    # lose a start within 12,000 s under 10% actuator noise; with the cart's slope 3 they hold
+    quick = [
+        "--a",
+        "0.1",
+        "learners=8",
+        "eval.episodes=1",
+        "eval.episode_s=1500",
+        "noise.actuator_uniform=0.1",
+    ]
+    one = _fixed_table(*quick, "surface.c0=10", "compile=always")
+    two = _fixed_table(*quick, "surface.c0=[10,3]", "compile=always")
+    assert one[0.1][1] >= 0.5 and two[0.1] == (1.0, 0.0)
+
+
 def test_diagnose_refuses_a_missing_checkpoint_in_one_line(tmp_path):
     proc = run_script("diagnose.py", "checkpoint", str(tmp_path / "none.pt"), check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1

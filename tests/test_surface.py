@@ -11,6 +11,12 @@ def test_sliding_surface_is_c0_x1_plus_x2_per_coordinate():
     assert torch.allclose(sliding_surface(x, 10.0), torch.tensor([1.3, 2.4]))
 
 
+def test_one_slope_per_coordinate_scales_each_coordinate_by_its_own():
+    x = torch.tensor([[0.1, 0.2, 0.3, 0.4]])
+    assert torch.allclose(sliding_surface(x, [10.0, 1.0]), torch.tensor([[1.3, 0.6]]))
+    assert torch.equal(sliding_surface(x, [10.0, 10.0]), sliding_surface(x, 10.0))
+
+
 def test_sliding_surface_keeps_batch_shape():
     assert sliding_surface(torch.zeros(3, 5, 4), 10.0).shape == (3, 5, 2)
 

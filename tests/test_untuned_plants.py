@@ -67,6 +67,12 @@ def test_a_c0_given_is_kept_and_only_delta_derived():
     assert (c0, delta) == (5.0, pytest.approx([2.0], rel=1e-12))
 
 
+def test_slopes_given_per_coordinate_each_set_their_own_band():
+    # the spring chain's three carts fail past 0.5 m each: delta_i = c0_i x 0.5 / 2.5
+    c0, delta = surface_from_spec(SpringChain(), span=2.5, c0=[6.4, 1.0, 2.5])
+    assert (c0, delta) == ([6.4, 1.0, 2.5], pytest.approx([1.28, 0.2, 0.5], rel=1e-12))
+
+
 def user_config(plant: dict, **surface) -> dict:
     data = to_dict(small_config())
     data["plant"] = plant

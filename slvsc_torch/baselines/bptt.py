@@ -31,7 +31,7 @@ import torch
 from slvsc_torch.closed_loop import closed_loop_step
 from slvsc_torch.control.actor import SurfaceActor
 from slvsc_torch.control.omega import OutputMap
-from slvsc_torch.control.surface import sliding_surface
+from slvsc_torch.control.surface import per_coordinate, sliding_surface
 from slvsc_torch.plants.base import EulerLagrangePlant
 from slvsc_torch.rng import STREAM_ACTOR_INIT, STREAM_INIT, random_states
 
@@ -47,7 +47,7 @@ class BPTTController:
     def __init__(
         self,
         plant: EulerLagrangePlant,
-        c0: float = 10.0,
+        c0: float | list[float] = 10.0,
         delta: list[float] | None = None,
         iterations: int = 50,
         horizon: int = 100,
@@ -66,9 +66,9 @@ class BPTTController:
         for name, value, low in (("iterations", iterations, 0), ("horizon", horizon, 1), ("batch", batch, 1)):
             if int(value) != value or value < low:
                 raise ValueError(f"{name}={value!r} is not allowed; it must be an integer >= {low}")
-        for name, value in (("lr", lr), ("c0", c0)):
-            if not value > 0:
-                raise ValueError(f"{name}={value!r} is not allowed; it must be > 0")
+        if not lr > 0:
+            raise ValueError(f"lr={lr!r} is not allowed; it must be > 0")
+        per_coordinate("c0", c0, n)
         if not 0 < gamma <= 1:
             raise ValueError(f"gamma={gamma!r} is not allowed; it must satisfy 0 < gamma <= 1")
         for name, value in (("barrier", barrier), ("failure", failure)):
@@ -76,7 +76,7 @@ class BPTTController:
                 raise ValueError(f"{name}={value!r} is not allowed; it must be >= 0")
         if len(delta) != n or not all(d > 0 for d in delta):
             raise ValueError(f"delta={delta!r} is not allowed; it needs {n} numbers > 0 (one per coordinate)")
-        self.plant, self.c0, self.n_learners = plant, float(c0), int(n_learners)
+        self.plant, self.c0, self.n_learners = plant, c0, int(n_learners)
         self.device = torch.device("cpu")  # slvsc_torch.control.Controller: where its states live
         self.delta = torch.tensor(delta, dtype=torch.float32)
         self.output_map = OutputMap(list(plant.input_limits))

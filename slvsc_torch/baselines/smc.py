@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from slvsc_torch.baselines.lqr import linearize
+from slvsc_torch.control.surface import per_coordinate
 from slvsc_torch.plants.base import EulerLagrangePlant
 
 SWITCHINGS = ("sat", "sign")
@@ -57,7 +58,7 @@ class SMCController:
     def __init__(
         self,
         plant: EulerLagrangePlant,
-        c0: float = 10.0,
+        c0: float | list[float] = 10.0,
         delta: list[float] | None = None,
         gain: float = 5.0,
         switching: str = "sat",
@@ -69,15 +70,14 @@ class SMCController:
             raise ValueError(f"switching={switching!r} is not known; allowed: {list(SWITCHINGS)}")
         if not gain >= 0:
             raise ValueError(f"gain={gain!r} is not allowed; it must be >= 0")
-        if not c0 > 0:
-            raise ValueError(f"c0={c0!r} is not allowed; it must be > 0")
+        slopes = per_coordinate("c0", c0, n)
         B = plant.input_matrix
         if m > n or torch.linalg.matrix_rank(B) < m:
             raise ValueError(f"input_matrix of rank {int(torch.linalg.matrix_rank(B))} is not allowed; "
                              f"sliding-mode control needs m = {m} <= n = {n} independent inputs")  # fmt: skip
         if m == n:
-            self.Lambda = torch.cat((c0 * torch.eye(n), torch.eye(n)), 1).double()
-            self.zero_dynamics = np.full(n, -float(c0))  # q' = -c0 q on s = 0
+            self.Lambda = torch.cat((torch.diag(torch.tensor(slopes)), torch.eye(n)), 1).double()
+            self.zero_dynamics = -np.array(slopes)  # q_i' = -c0_i q_i on s = 0
             default = [1.0] * n if delta is None else delta
         else:
             Lambda, self.zero_dynamics = regular_form_surface(plant)

@@ -10,7 +10,7 @@ from torch.func import functional_call
 
 from slvsc_torch.control.batched import LearnerModule
 from slvsc_torch.control.omega import OutputMap
-from slvsc_torch.control.surface import sliding_surface
+from slvsc_torch.control.surface import sliding_surface, slope
 
 
 @runtime_checkable
@@ -52,12 +52,12 @@ class SelfLearningController(nn.Module):
         critic: LearnerModule,
         actor: LearnerModule | None,
         output_map: OutputMap,
-        c0: float,
+        c0: float | list[float],
         delta: torch.Tensor | list[float],
     ) -> None:
         super().__init__()
         self.critic, self.actor, self.output_map = critic, actor, output_map
-        self.c0 = float(c0)
+        self.c0 = float(c0) if isinstance(c0, (int, float)) else [float(v) for v in c0]  # Eq. (3)
         if not isinstance(delta, torch.Tensor):
             delta = torch.tensor(delta, dtype=torch.float32)
         self.register_buffer("delta", delta.detach().clone())
@@ -90,7 +90,7 @@ class SelfLearningController(nn.Module):
         delta = self.delta.to(x.dtype)
         n = x.shape[-1] // 2
         if kind == "xn":  # each term of s in units of the band: (c0 x1 / delta, x2 / delta)
-            return torch.cat((self.c0 * x[..., :n] / delta, x[..., n:] / delta), dim=-1)
+            return torch.cat((slope(self.c0, x) * x[..., :n] / delta, x[..., n:] / delta), dim=-1)
         return sliding_surface(x, self.c0) / delta
 
     def J(self, x: torch.Tensor, u: torch.Tensor, params: dict | None = None) -> torch.Tensor:

@@ -2,16 +2,42 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 
+Slopes = float | Sequence[float] | torch.Tensor
 
-def sliding_surface(x: torch.Tensor, c0: float | torch.Tensor) -> torch.Tensor:
+
+def slope(c0: Slopes, x: torch.Tensor) -> float | torch.Tensor:
+    """``c0`` of Eq. (3) ready to multiply ``x1``: a number as it is, one slope per coordinate as a
+    tensor like ``x``.
+
+    The paper's ``c0`` is one number; its argument (on ``s = 0``, ``x1' = -c0 x1``, so ``x1 -> 0``)
+    holds coordinate by coordinate for any slopes ``c0_i > 0``, which this project allows:
+    docs/results.md (the 600,000-step noise table) measures what one slope costs the cart-pole.
+    """
+    if isinstance(c0, (int, float, torch.Tensor)):
+        return c0
+    return x.new_tensor(list(c0))
+
+
+def per_coordinate(name: str, c0: Slopes, n: int) -> list[float]:
+    """``c0`` as ``n`` slopes, checked: one number > 0, or ``n`` of them (``ValueError`` otherwise)."""
+    values = [c0] * n if isinstance(c0, (int, float)) else list(c0)
+    if len(values) != n or not all(isinstance(v, (int, float)) and v > 0 for v in values):
+        raise ValueError(f"{name}={c0!r} is not allowed; it must be a number > 0 or {n} of them (one each)")
+    return [float(v) for v in values]
+
+
+def sliding_surface(x: torch.Tensor, c0: Slopes) -> torch.Tensor:
     """``s = c0 x1 + x2``, Eq. (3): one component per generalized coordinate.
 
-    ``x = (x1, x2) = (q, q')`` is split in half on the last axis.
+    ``x = (x1, x2) = (q, q')`` is split in half on the last axis; ``c0`` is one slope or one per
+    coordinate (``slope``).
     """
     n = x.shape[-1] // 2
-    return c0 * x[..., :n] + x[..., n:]
+    return slope(c0, x) * x[..., :n] + x[..., n:]
 
 
 def utility(s: torch.Tensor, delta: torch.Tensor) -> torch.Tensor:
@@ -51,7 +77,9 @@ def bump_acceleration(plant) -> torch.Tensor:
     return a
 
 
-def surface_from_spec(plant, span: float, c0: float | None = None) -> tuple[float, list[float]]:
+def surface_from_spec(
+    plant, span: float, c0: float | list[float] | None = None
+) -> tuple[float | list[float], list[float]]:
     """``(c0, delta)`` for ``plant`` from its spec (sampling period, target band, failure limits) and
     ``bump_acceleration``; a ``c0`` given is kept and only ``delta`` derived.
 
@@ -81,4 +109,6 @@ def surface_from_spec(plant, span: float, c0: float | None = None) -> tuple[floa
             f"surface.delta=null needs a failure limit on every coordinate; {name!r} has none: "
             "set surface.delta"
         )
-    return float(c0), [float(c0) * float(lim) / span for lim in limits]
+    slopes = per_coordinate("surface.c0", c0, n)
+    delta = [ci * float(lim) / span for ci, lim in zip(slopes, limits, strict=True)]
+    return (float(c0) if isinstance(c0, (int, float)) else slopes), delta

@@ -170,7 +170,7 @@ def config_path(name: str) -> str:
 
 
 def transition_cost(
-    x_next: torch.Tensor, c0: float, delta: torch.Tensor
+    x_next: torch.Tensor, c0: float | list[float], delta: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Sliding variable ``s`` (Eq. 3) and utility ``U`` (Eq. 5) of a state."""
     s = sliding_surface(x_next, c0)
