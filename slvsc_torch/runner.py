@@ -227,12 +227,14 @@ def train_trials(cfg: Config, out_dir: str | Path) -> dict:
     )
     if "signum" in flag:
         raise Interrupted(flag["signum"])
+    learning = _learning_metrics(cfg, trainer, t_start, learn_wall, trainer.step_count, learn_wall)
+    learning.pop("failures_mean")  # the trainer's count goes on after a learner is done; the result's stops
     metrics = {
         **result.summary(),
         "protocol": "trials",
         "balance_steps": p.balance_steps,
         "max_trials": p.max_trials,
-        **_learning_metrics(cfg, trainer, t_start, learn_wall, trainer.step_count, learn_wall),
+        **learning,
         "compile_s": trainer.compile_s,
     }
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")

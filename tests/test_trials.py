@@ -53,6 +53,10 @@ def test_trials_are_counted_by_hand():
     s = r.summary()
     assert s["success_rate"] == 3 / 5 and s["trials_mean"] == 2.0 and s["trials_median"] == 2.0
     assert s["plant_s_mean"] == pytest.approx(0.5 * (5 + 12 + 8 + 14 + 10) / 5)
+    # failed trials until done: 0, 2, 3 (its fourth failure, at step 8 of the call that saw it run
+    # out, does not count), 3, 1; the trainer's own count runs on while the others learn
+    assert t.state["failures"].tolist() == [0, 2, 4, 3, 1]
+    assert s["failures_mean"] == pytest.approx((0 + 2 + 3 + 3 + 1) / 5)
     # no call carried an unfinished learner past 5 steps of its trial
     assert max(t.calls) <= 5
 
@@ -63,6 +67,7 @@ def test_a_step_cap_leaves_learners_unfinished_and_counted_as_failures():
     assert r.success.tolist() == [False, False] and r.done.tolist() == [False, False]
     assert r.trials.tolist() == [6, 0] and r.steps.tolist() == [20, 20]
     assert r.summary()["unfinished"] == 2
+    assert r.summary()["failures_mean"] == 3.0  # an unfinished learner's failures so far (6 and 0)
 
 
 def test_bad_protocol_values_are_refused():
@@ -106,6 +111,19 @@ def test_train_runs_the_trials_protocol_and_writes_its_metrics(tmp_path):
     for key in ("trials_mean", "trials_median", "plant_s_mean", "success_ci95"):
         assert key in saved
     assert metrics["learn_steps"] >= 100 and (tmp_path / "checkpoints" / "last.pt").exists()
+
+
+def test_failures_are_counted_until_each_learner_is_done(tmp_path):
+    """A learner that succeeded or ran out of trials stops counting, while the others learn on."""
+    n, max_trials = 8, 2
+    cfg = small_config(learners=n, **{"protocol.name": "trials", "protocol.balance_steps": 100,
+                                      "protocol.max_trials": max_trials})  # fmt: skip
+    m = train(cfg, tmp_path)
+    won = round(m["success_rate"] * n)
+    assert 0 < won < n and m["unfinished"] == 0  # both ways of being done are exercised
+    # a winner failed one trial fewer than it used; a loser failed max_trials
+    by_hand = (won * (m["trials_mean"] - 1) + (n - won) * max_trials) / n
+    assert m["failures_mean"] == pytest.approx(by_hand)
 
 
 def test_every_row_of_the_trials_table_composes():

@@ -43,6 +43,8 @@ class TrialsResult:
             "trials_median": float(won.median()) if k else math.nan,
             "trials_max": int(won.max()) if k else 0,
             "plant_s_mean": float(self.steps.double().mean()) * self.tau,  # plant time to done, all
+            # failed trials until done (a learner that finished stops counting: the batch steps on)
+            "failures_mean": float((self.trials - self.success.long()).double().mean()),
             "unfinished": int((~self.done).sum()),  # stopped by max_steps, counted as failures
         }
 
