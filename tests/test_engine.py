@@ -173,6 +173,16 @@ def test_a_checkpoint_saved_before_the_learners_numbers_joined_the_state_numbers
     assert torch.equal(fresh.x, trainer.x) and trainer.failures.sum() > 0
 
 
+@pytest.mark.parametrize(
+    "settings", [{}, {"critic_replay": 8, "critic_replay_batch": 4}, {"critic_rule": "rls"}]
+)
+def test_no_two_leaves_of_a_fresh_state_are_one_tensor(settings):
+    """The compiled step carries the state's leaves through a ``while_loop``, which refuses a tensor
+    carried twice (a replay run's ``writes`` once shared ``step``'s zero and could not compile)."""
+    leaves = tree_flatten(make_trainer("linear-surface", **settings).state)[0]
+    assert len({id(t) for t in leaves}) == len(leaves)
+
+
 @pytest.mark.slow  # compiles its own graph (about a minute on 2 cores)
 def test_the_compiled_step_runs_si_and_wangs_cycles_as_the_eager_step_ends_them():
     """The eager step ends a sampling step's cycles once every learner is below its threshold; the

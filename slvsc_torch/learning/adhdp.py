@@ -253,7 +253,7 @@ class ADHDP(LearningRule):
             },
         }
         if st.critic_replay > 0:
-            state["writes"] = zero
+            state["writes"] = zero.clone()  # its own tensor: a compiled loop may not carry one twice
             state["buffer"] = replay.empty_buffer(
                 n, st.critic_replay, x.shape[-1], self.controller.n_inputs, self.dtype, self.device
             )
