@@ -185,9 +185,10 @@ def test_no_two_leaves_of_a_fresh_state_are_one_tensor(settings):
 
 @pytest.mark.slow  # compiles its own graph (about a minute on 2 cores)
 def test_the_compiled_step_runs_si_and_wangs_cycles_as_the_eager_step_ends_them():
-    """The eager step ends a sampling step's cycles once every learner is below its threshold; the
-    compiled graph runs them all with those learners held: the same numbers. (At these thresholds the
-    eager step ends 149 of the 360 critic cycles and 5 of the 240 action cycles early.)"""
+    """Both steps end a sampling step's cycles once every learner is below its threshold (eager, a
+    Python loop; compiled, a ``while_loop`` in the graph), and hold a learner below it: the same
+    numbers. (At these thresholds 149 of the 360 critic cycles and 5 of the 240 action cycles are
+    skipped.)"""
     inner = dict(critic_cycles=6, actor_cycles=4, critic_stop=0.2, actor_stop=0.5, lr_decay_s=0.6,
                  lr_critic_final=0.005, lr_actor_final=0.01)  # fmt: skip
     eager, compiled = (

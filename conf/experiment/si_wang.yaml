@@ -27,8 +27,8 @@
 # - initial weights N(0, 0.1^2) per learner (the project's draw; their initial range is not checked).
 # Left out: their rescaling of the weights when one exceeds 1.5, and their re-initialization of the
 # weights after 5 trials of near-equal length.
-# The inner cycles make each sampling step up to 150 gradient steps: compile=never avoids compiling
-# the unrolled graph, and eager runs stop a step's cycles once every learner is below its threshold.
+# The inner cycles make each sampling step up to 150 gradient steps; a step ends its cycles once
+# every learner is below its threshold, eagerly and compiled (there a while_loop in the graph).
 defaults:
   - override /critic: si_wang
   - override /actor: si_wang

@@ -72,6 +72,7 @@ from dataclasses import dataclass
 from typing import cast
 
 import torch
+from torch._higher_order_ops import while_loop
 from torch.func import grad
 
 from slvsc_torch import rng
@@ -351,7 +352,7 @@ class ADHDP(LearningRule):
             writes = out["writes"] = state["writes"] + 1
         buffer = out.get("buffer")
 
-        def batch(cycle: int):  # this cycle's transitions (the current one, plus replayed ones)
+        def batch(cycle: int | torch.Tensor):  # this cycle's transitions: the current one and replayed ones
             return replay.batch(transition, buffer, writes, st.critic_replay_batch, state["seed"],
                                 state["ids"], cycle)  # fmt: skip
 
@@ -385,13 +386,15 @@ class ADHDP(LearningRule):
         Returns the new weights, ``diverged``, and ``J``, ``e_c`` of the last cycle, shape ``(N,)``."""
         h = state["hyper"]
         lr = self._rate(h, "critic", self._clock(state))
-        for cycle in range(self.settings.critic_cycles):
-            grads, (J, e_c) = grad(loss, has_aux=True)(pc, cycle)
+
+        def cycle(c, pc, diverged):
+            grads, (J, e_c) = grad(loss, has_aux=True)(pc, c)
             done = self._below(h, "critic_stop", e_c)
-            if done is not None and self.eager and bool(done.all()):
-                break
             pc, diverged = self._sgd(pc, grads, lr, diverged, done)
-        return pc, diverged, J[:, 0], e_c[:, 0]
+            return pc, diverged, (J[:, 0], e_c[:, 0]), done
+
+        pc, diverged, (J, e_c) = self._repeat(self.settings.critic_cycles, cycle, pc, diverged, 2)
+        return pc, diverged, J, e_c
 
     def _actor_cycles(self, state, pa, diverged, failed, loss):
         """Eq. (18) ``actor_cycles`` times: ``loss(pa, cycle)`` gives ``(E_a, J_a)``; a learner's cycles
@@ -399,18 +402,49 @@ class ADHDP(LearningRule):
         Returns the new weights, ``diverged`` and ``e_a`` of the last cycle, shape ``(N,)``."""
         h, st = state["hyper"], self.settings
         lr = self._rate(h, "actor", self._clock(state))
-        e_a = torch.zeros_like(failed, dtype=next(iter(pa.values())).dtype)
-        for cycle in range(st.actor_cycles):
-            grads, J_a = grad(loss, has_aux=True)(pa, cycle)
-            e_a = J_a[:, 0]
+
+        def cycle(c, pa, diverged):
+            grads, J_a = grad(loss, has_aux=True)(pa, c)
             hold = None if st.actor_update_on_failure else failed
             done = self._below(h, "actor_stop", J_a)
             if done is not None:
                 hold = done if hold is None else hold | done
-                if self.eager and bool(hold.all()):
-                    break
             pa, diverged = self._sgd(pa, grads, lr, diverged, hold)
+            return pa, diverged, (J_a[:, 0],), None if done is None else hold
+
+        pa, diverged, (e_a,) = self._repeat(st.actor_cycles, cycle, pa, diverged, 1)
         return pa, diverged, e_a
+
+    def _repeat(self, n: int, cycle, params: dict, diverged: torch.Tensor, n_stats: int):
+        """``cycle(c, params, diverged) -> (params, diverged, stats, held)`` for ``c = 0 .. n - 1``, or
+        until every learner is ``held`` (below its threshold: a further cycle changes nothing);
+        returns the last ``params``, ``diverged`` and ``stats`` (``n_stats`` per-learner tensors).
+        Outside a compiled graph, a Python loop; inside one with ``n > 1``, a ``while_loop``, so that
+        Si and Wang's 150 cycles are one loop, not 150 copies, and end there too once all are held."""
+        if n == 1 or not torch.compiler.is_compiling():
+            params, diverged, stats, held = cycle(0, params, diverged)
+            for c in range(1, n):
+                if held is not None and bool(held.all()):
+                    break
+                params, diverged, stats, held = cycle(c, params, diverged)
+            return params, diverged, stats
+        # the loop runs cycle 0 too: torch 2.13's inductor returns wrong values for a carried input of
+        # a loop that runs no iteration (tests/test_engine.py's Si and Wang test caught it)
+        names = list(params)
+        like = next(iter(params.values()))
+        stats = [like.new_zeros(diverged.shape) for _ in range(n_stats)]
+
+        def body(c, stop, diverged, *rest):
+            new, diverged, stats, held = cycle(c, dict(zip(names, rest[n_stats:], strict=True)), diverged)
+            stop = stop.clone() if held is None else held.all()
+            stats = (s.contiguous() for s in stats)  # a carry keeps its layout: J[:, 0] is a strided view
+            return (c + 1, stop, diverged, *stats, *(new[name] for name in names))
+
+        c0 = torch.zeros((), dtype=torch.long, device=diverged.device)
+        stop = torch.zeros((), dtype=torch.bool, device=diverged.device)
+        out = while_loop(lambda c, stop, *_: (c < n) & ~stop, body,
+                         (c0, stop, diverged, *stats, *(params[name] for name in names)))  # fmt: skip
+        return dict(zip(names, out[3 + n_stats :], strict=True)), out[2], tuple(out[3 : 3 + n_stats])
 
     def _rate(self, h, model: str, step: torch.Tensor) -> torch.Tensor:
         """The step size of sampling step ``step``: ``lr_<model>``, or its linear fall to

@@ -45,7 +45,7 @@ def batch(
     size: int,
     seed: torch.Tensor,
     learner_ids: torch.Tensor,
-    cycle: int,
+    cycle: int | torch.Tensor,
 ) -> tuple[torch.Tensor, ...]:
     """The current transition plus ``size - 1`` drawn uniformly from the ``min(writes, capacity)``
     filled slots, shapes ``(N, size, ...)`` in ``FIELDS`` order; the draw is a hash of (seed,
