@@ -372,7 +372,7 @@ def evaluate_baseline(cfg: Config, entry: dict) -> dict:
         cause = exc.__cause__ or exc
         raise ConfigError(f"controller={entry!r} cannot be built: {first_line(cause)}") from None
     t0 = time.perf_counter()
-    result = run_evaluation(cfg, plant, controller, compile=False)
+    result = run_evaluation(cfg, plant, controller)
     out = {**result.summary(), "eval_wall_s": time.perf_counter() - t0, "controller": entry["_target_"]}
     if hasattr(controller, "train_steps"):  # a baseline trained on the model (bptt): its plant steps
         out["train_steps"] = controller.train_steps

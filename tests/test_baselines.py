@@ -148,6 +148,18 @@ def test_smc_designed_on_the_nominal_plant_balances_it_in_the_protocol(plant):
     assert r.success.all() and r.max_abs[:, 0].max() < 0.01
 
 
+@pytest.mark.slow  # compiles the evaluation step (about 10 s a plant)
+@pytest.mark.parametrize("plant", [CartPole(), Acrobot()], ids=["cartpole", "acrobot"])
+def test_smc_evaluates_compiled_as_eagerly(plant):
+    """The compiled evaluation step gives the eager one's numbers for SMC (its input matrix had been
+    rebuilt as a tensor literal in each step, which torch 2.13 could not compile: CppCompileError)."""
+    smc = SMCController(plant, n_learners=4)
+    kw = dict(episodes=2, episode_s=5.0, settle_s=2.0, seed=3, dtype=torch.float64)
+    eager, compiled = evaluate(smc, plant, **kw), evaluate(smc, plant, compile=True, **kw)
+    assert torch.equal(compiled.success, eager.success) and eager.success.any()
+    torch.testing.assert_close(compiled.max_abs, eager.max_abs, rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "message"),
     [({"switching": "tanh"}, "switching='tanh' is not known"), ({"gain": -1.0}, "gain=-1.0 is not allowed"),

@@ -87,6 +87,7 @@ class SMCController:
         if len(boundary) != m or not all(b > 0 for b in boundary):
             raise ValueError(f"boundary={list(boundary)!r} is not allowed; it needs {m} numbers > 0")
         self.plant, self.gain, self.switching = plant, float(gain), switching
+        self.B = B  # held, not rebuilt per step: a tensor built inside a compiled step's loop fails there
         self.boundary = torch.tensor(boundary, dtype=torch.float64)
         self.limits = torch.tensor(plant.input_limits, dtype=torch.float64)
         self.n_learners = int(n_learners)
@@ -106,7 +107,7 @@ class SMCController:
         q, qd = x[..., :n], x[..., n:]
         D = p.mass_matrix(q)
         rhs = torch.cat(((-p.velocity_forces(q, qd) - p.potential_forces(q)).unsqueeze(-1),
-                         p.input_matrix.to(x).expand(*q.shape, -1)), -1)  # fmt: skip
+                         self.B.to(x).expand(*q.shape, -1)), -1)  # fmt: skip
         acc = torch.linalg.solve_ex(D, rhs)[0]  # D^{-1} [-C q' - phi, B]
         L1, L2 = self.Lambda.to(x)[:, :n], self.Lambda.to(x)[:, n:]
         return qd @ L1.T + acc[..., 0] @ L2.T, L2 @ acc[..., 1:]
