@@ -75,9 +75,10 @@ class SurfaceConfig:
 class CriticConfig:
     # J(x, u; Wc): a LearnerModule; rbf (RBF(s) x (1, u)), rbf_xu, quadratic, raw (paper), mlp, si_wang
     model: dict[str, Any] = _target("slvsc_torch.control.critic.RBFCritic", centers=9, span=2.5)
-    init_std: float = 0.1  # initial weights ~ N(0, init_std^2)
+    init_std: float = RULE.critic_init_std  # initial (and re-initialized) weights ~ N(0, init_std^2)
     cycles: int = RULE.critic_cycles  # critic updates per sampling step ("sgd"); with `stop`, at most
     stop: float | None = RULE.critic_stop  # a learner's cycles end once its E_c = e_c^2/2 < stop (Si: 0.05)
+    rescale: float | None = RULE.critic_rescale  # past this max |w| a weight tensor is scaled to 1 (Si: 1.5)
     bellman: str = RULE.critic_bellman  # "semi_gradient" (target held fixed) or "residual" (both terms)
     rule: str = RULE.critic_rule  # "sgd": Eq. (16) gradient steps; "rls": least-squares TD (linear critics)
     rls_p0: float = RULE.critic_rls_p0  # "rls": initial inverse-correlation matrix P_0 = rls_p0 I
@@ -92,9 +93,10 @@ class ActorConfig:
     model: dict[str, Any] | None = _target("slvsc_torch.control.actor.SurfaceActor")
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
-    init_std: float = 0.1
+    init_std: float = RULE.actor_init_std
     cycles: int = RULE.actor_cycles  # action-model updates per sampling step; with `stop`, at most
     stop: float | None = RULE.actor_stop  # a learner's cycles end once its E_a = J^2/2 < stop (Si: 0.005)
+    rescale: float | None = RULE.actor_rescale  # as critic.rescale (Si: 1.5)
     loss: str = RULE.actor_loss  # E_a = J^2 / 2 (Eq. 17) or "J"
     explore: float = RULE.actor_explore  # probability of flipping an applied force, during learning only
     explore_s: float | None = RULE.actor_explore_s  # flips only in each trial's first this many s (null: all)
@@ -167,6 +169,10 @@ class Config:
     lr_decay_per_trial: bool = RULE.lr_decay_per_trial  # the fall restarts at each trial's start (Si's code)
     lr_critic_final: float = RULE.lr_critic_final
     lr_actor_final: float = RULE.lr_actor_final
+    # Si and Wang's re-initialization: fresh weights for a learner whose last reinit_trials trials had
+    # near-equal lengths (max - min <= reinit_spread x max; this project's reading); null: never
+    reinit_trials: int | None = RULE.reinit_trials
+    reinit_spread: float = RULE.reinit_spread
     resume: str | None = None  # checkpoint to continue from
     init_from: str | None = None  # checkpoint whose weights start this run (under this run's config)
     # torch.compile the learning and evaluation steps: "auto" (when the run is long enough to repay it),
@@ -211,8 +217,6 @@ class Config:
         critic = build_target("critic.model", c.model, plant, extra_inputs=rule.critic_extra_inputs)
         if a.model is not None:
             build_target("actor.model", a.model, plant)
-        for prefix, group in (("critic", c), ("actor", a)):
-            _non_negative(f"{prefix}.init_std", group.init_std)
         if c.rule == "rls" and not (hasattr(critic, "phi") and len(list(critic.parameters())) == 1):
             raise ConfigError(
                 f"critic.rule='rls' is not allowed with critic.model._target_={c.model['_target_']!r}; "

@@ -129,6 +129,8 @@ BAD = [
     ("surface.delta", [2.0, 0.0], "surface.delta[1]"),
     ("surface.delta", [2.0], "surface.delta"),
     ("lr_critic", -1.0, "lr_critic"),
+    ("critic.rescale", 0.0, "critic.rescale"),
+    ("actor.rescale", -1.5, "actor.rescale"),
     ("lr_actor", -0.1, "lr_actor"),
     ("learners", 0, "learners"),
     ("learn_s", 0.0, "learn_s"),

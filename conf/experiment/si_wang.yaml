@@ -25,8 +25,13 @@
 # - the critic sees u/F of the applied +/-F, and the gradient through the bang-bang map is the
 #   identity on the action network's output v (conf/actor/si_wang.yaml);
 # - initial weights N(0, 0.1^2) per learner (the project's draw; their initial range is not checked).
-# Left out: their rescaling of the weights when one exceeds 1.5, and their re-initialization of the
-# weights after 5 trials of near-equal length.
+# - their rescaling "when a weight exceeds 1.5": once per sampling step, after the cycles, a weight
+#   tensor whose largest |w| is past 1.5 is divided by that largest |w| (critic.rescale, actor.rescale;
+#   docs/results.md: it changes nothing measurable here, 0.444 against 0.446);
+# - their re-initialization "after 5 trials of near-equal length": near-equal read as max - min <=
+#   0.1 x max over the last 5 trial lengths, then both networks drawn afresh from N(0, 0.1^2)
+#   (reinit_trials, reinit_spread; the spread screened on seed 0: 0.1 and 0.3 gave 0.78 and 0.805 of
+#   200 learners in 300 s, against 0.44 without re-initialization).
 # The inner cycles make each sampling step up to 150 gradient steps; a step ends its cycles once
 # every learner is below its threshold, eagerly and compiled (there a while_loop in the graph).
 defaults:
@@ -49,11 +54,15 @@ lr_critic_final: 0.005
 lr_actor_final: 0.005
 lr_decay_s: 0.6  # 30 steps x tau 0.02 s
 lr_decay_per_trial: true
+reinit_trials: 5
+reinit_spread: 0.1
 critic:
   cycles: 50
   stop: 0.05
+  rescale: 1.5
 actor:
   cycles: 100
   stop: 0.005
+  rescale: 1.5
   explore: 0.0
   update_on_failure: true

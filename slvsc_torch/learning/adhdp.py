@@ -55,6 +55,10 @@ default: ``actor_explore=0.05`` within ``actor_explore_s=30``, ``actor_update_on
   Si and Wang use thresholds 0.05 and 0.005, up to 80 and 100 cycles, and rates decaying from 0.3
   to 0.001; the paper is silent, and the linear shape of the decay is this project's reading
   (docs/results.md measures the rule on the frozen protocol: it lost).
+- ``critic_rescale`` / ``actor_rescale`` (Si and Wang's code, "weights rescaled when one exceeds
+  1.5"): after a sampling step's cycles, a learner's weight tensor whose largest ``|w|`` is past the
+  threshold is divided by that largest ``|w|``. Per tensor, once per step, and the division are this
+  project's reading of that one line; not used by the ``rls`` critic.
 - ``actor_loss="J"``: ``E_a = J`` instead of ``J^2 / 2`` (Eq. 17).
 - ``critic_rule="rls"``: the critic weights of a critic linear in one weight tensor
   (``J = Wc . phi(x, u)``) are set by recursive least-squares temporal differences (RLS-TD, Bradtke
@@ -93,7 +97,8 @@ CRITIC_RULES = ("sgd", "rls")
 # float settings, tensors of the state (None: not used)
 HYPER = (
     "gamma", "lr_critic", "lr_actor", "lr_critic_final", "lr_actor_final", "failure_cost",
-    "actor_explore", "actor_explore_s", "critic_stop", "actor_stop",
+    "actor_explore", "actor_explore_s", "critic_stop", "actor_stop", "critic_rescale", "actor_rescale",
+    "reinit_spread",
 )  # fmt: skip
 
 
@@ -113,6 +118,7 @@ class ADHDPSettings:
     lr_actor_final: float = 0.001
     critic_cycles: int = 1  # critic updates per sampling step; with critic_stop, at most this many
     critic_stop: float | None = None  # a learner's critic cycles stop once its E_c is below this
+    critic_rescale: float | None = None  # a weight tensor past this max |w| is divided by it (Si's 1.5)
     critic_bellman: str = "semi_gradient"  # the target held fixed, or "residual" (both terms)
     critic_rule: str = "sgd"  # Eq. (16) gradient steps, or "rls" (least-squares TD, linear critics)
     critic_rls_p0: float = 1.0
@@ -121,11 +127,18 @@ class ADHDPSettings:
     critic_replay_batch: int = 32
     actor_cycles: int = 1
     actor_stop: float | None = None  # a learner's action cycles stop once its E_a is below this
+    actor_rescale: float | None = None
     actor_loss: str = "half_square"
     actor_explore: float = 0.05  # probability of flipping an applied force, while learning
     actor_explore_s: float | None = 30.0  # flips only in each trial's first this many seconds (None: all)
     actor_update_on_failure: bool = False  # also update the action model on the step that fails
     failure_cost: float | None = 10.0  # Bellman target of a failed step; None: bootstrap (paper silent)
+    critic_init_std: float = 0.1  # weights start ~ N(0, init_std^2) (build_controller); reinit draws so too
+    actor_init_std: float = 0.1
+    # Si and Wang's re-initialization: fresh weights for a learner whose last reinit_trials trials had
+    # near-equal lengths (max - min <= reinit_spread x max); None: never
+    reinit_trials: int | None = None
+    reinit_spread: float = 0.1
     noise: Noise = Noise()  # actuator and sensor noise (slvsc_torch/noise.py); none by default
 
     def check(self) -> None:
@@ -143,6 +156,13 @@ class ADHDPSettings:
         for name in ("critic_stop", "actor_stop", "failure_cost"):
             if getattr(self, name) is not None:
                 non_negative(p(name), getattr(self, name))
+        for name in ("critic_rescale", "actor_rescale"):
+            if getattr(self, name) is not None:
+                positive(p(name), getattr(self, name))
+        for name in ("critic_init_std", "actor_init_std", "reinit_spread"):
+            non_negative(p(name), getattr(self, name))
+        if self.reinit_trials is not None:
+            at_least(p("reinit_trials"), self.reinit_trials, 2)
         if self.actor_explore_s is not None:
             positive(p("actor_explore_s"), self.actor_explore_s)
         non_negative(p("critic_replay"), self.critic_replay)
@@ -253,6 +273,9 @@ class ADHDP(LearningRule):
                 for k, v in self.controller.parameters_dict().items()
             },
         }
+        if st.reinit_trials is not None:  # the lengths of each learner's last trials (-1: none yet)
+            state["trial_log"] = torch.full((n, st.reinit_trials), -1, dtype=torch.long, device=self.device)
+            state["reinits"] = torch.zeros(n, dtype=torch.long, device=self.device)
         if st.critic_replay > 0:
             state["writes"] = zero.clone()  # its own tensor: a compiled loop may not carry one twice
             state["buffer"] = replay.empty_buffer(
@@ -312,6 +335,8 @@ class ADHDP(LearningRule):
             out = self.update(state, y, u, y_next, U_next, failed)
             stats = out.pop("stats")
             new.update(out)  # type: ignore[typeddict-item]  # update() gives State entries
+            if st.reinit_trials is not None:
+                new.update(self._reinit(state, new["params"], failed))  # type: ignore[typeddict-item]
         else:
             zeros = torch.zeros_like(U_next)
             with torch.no_grad():
@@ -325,6 +350,34 @@ class ADHDP(LearningRule):
         else:
             new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, next_step, ids), x_next)
         return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
+
+    def _reinit(self, state: State, params: dict, failed: torch.Tensor) -> dict:
+        """Si and Wang's re-initialization (their code; ANCHORS.md: "re-initialized after 5 trials of
+        near-equal length"): a trial that fails joins the learner's log of its last ``reinit_trials``
+        trial lengths; once the log is full and ``max - min <= reinit_spread x max``, the learner's
+        critic and action weights are drawn afresh from N(0, init_std^2) (its ``reinits``-th draw) and
+        its log is emptied. What "near-equal" means is this project's reading (the spread); the fresh
+        draw is the plain normal one of ``LearnerModule.init_parameters``, for every model."""
+        st, h = self.settings, state["hyper"]
+        log, length = state["trial_log"], state["trial_steps"] + 1  # the failing trial's steps
+        log = torch.where(failed.unsqueeze(-1), torch.cat((log[:, 1:], length.unsqueeze(-1)), 1), log)
+        top = log.amax(1)
+        near = (top - log.amin(1)).double() <= h["reinit_spread"] * top.double()
+        redraw = failed & (log >= 0).all(1) & near
+        reinits = state["reinits"] + redraw.long()
+        ids, seed = state["ids"].view(-1, 1), state["seed"]
+        fresh: dict[str, dict[str, torch.Tensor]] = {}
+        for model, stream, std in (("critic", rng.STREAM_CRITIC_REINIT, st.critic_init_std),
+                                   ("actor", rng.STREAM_ACTOR_REINIT, st.actor_init_std)):  # fmt: skip
+            fresh[model] = {}
+            for k, name in enumerate(sorted(params[model])):
+                w = params[model][name]
+                n_per = w[0].numel()
+                counter = reinits.view(-1, 1) * n_per + torch.arange(n_per, device=w.device)
+                draw = std * rng.normal(seed, ids, counter, stream + 16 * k, torch.float64)
+                fresh[model][name] = torch.where(_per_learner(redraw, w), draw.view(w.shape).to(w.dtype), w)
+        log = torch.where(redraw.unsqueeze(-1), -1, log)
+        return {"params": {**params, **fresh}, "trial_log": log, "reinits": reinits}
 
     def value(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:
         """The critic's ``J(x, u)`` under ``params`` (a rule that feeds the critic more overrides it)."""
@@ -394,7 +447,7 @@ class ADHDP(LearningRule):
             return pc, diverged, (J[:, 0], e_c[:, 0]), done
 
         pc, diverged, (J, e_c) = self._repeat(self.settings.critic_cycles, cycle, pc, diverged, 2)
-        return pc, diverged, J, e_c
+        return self._rescale(h, "critic_rescale", pc), diverged, J, e_c
 
     def _actor_cycles(self, state, pa, diverged, failed, loss):
         """Eq. (18) ``actor_cycles`` times: ``loss(pa, cycle)`` gives ``(E_a, J_a)``; a learner's cycles
@@ -413,7 +466,21 @@ class ADHDP(LearningRule):
             return pa, diverged, (J_a[:, 0],), None if done is None else hold
 
         pa, diverged, (e_a,) = self._repeat(st.actor_cycles, cycle, pa, diverged, 1)
-        return pa, diverged, e_a
+        return self._rescale(h, "actor_rescale", pa), diverged, e_a
+
+    @staticmethod
+    def _rescale(h, name: str, params: dict) -> dict:
+        """Si and Wang's weight rescaling, once per sampling step after the cycles: per learner, a
+        weight tensor whose largest ``|w|`` is past the threshold ``name`` is divided by that largest
+        ``|w|`` (ANCHORS.md: "rescaled when one exceeds 1.5"; how, and how often, is this project's
+        reading). No threshold: ``params`` as they are."""
+        if name not in h:
+            return params
+        out = {}
+        for k, w in params.items():
+            top = _per_learner(w.reshape(w.shape[0], -1).abs().amax(1), w)
+            out[k] = torch.where(top > h[name].to(w.dtype), w / top, w)
+        return out
 
     def _repeat(self, n: int, cycle, params: dict, diverged: torch.Tensor, n_stats: int):
         """``cycle(c, params, diverged) -> (params, diverged, stats, held)`` for ``c = 0 .. n - 1``, or
