@@ -251,6 +251,8 @@ class ADHDP(LearningRule):
         hyper = {k: getattr(st, k) for k in HYPER if getattr(st, k) is not None}
         if self.decay_steps == 0:  # constant step sizes: the final ones are not used
             hyper.pop("lr_critic_final"), hyper.pop("lr_actor_final")
+        if st.reinit_trials is None:  # no re-initialization: a default state's entries as before it
+            hyper.pop("reinit_spread")
         hyper.update(st.noise.active)  # the noise levels switched on, e.g. "sensor_uniform"
         # the learners' numbers, which every random draw hashes: a state's own, so that a block of its
         # learners (Trainer) steps as those learners do in the whole
