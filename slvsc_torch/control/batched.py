@@ -19,6 +19,16 @@ def per_learner(w: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
     return w.view(w.shape[0], *([1] * extra), *w.shape[1:])
 
 
+def normal_weights(seed, learner_ids, like, stream, std, first=0, dtype=torch.float32) -> torch.Tensor:
+    """Weights shaped like ``like`` (learners first) from N(0, std^2): learner ``i``'s are the counters
+    ``first + 0 .. n - 1`` of its stream (``first`` per learner, shape ``(N, 1)``, for a later draw),
+    drawn in ``dtype`` and cast to ``like``'s."""
+    n_per = like[0].numel()
+    counter = first + torch.arange(n_per, device=like.device).view(1, -1)
+    draw = rng.normal(seed, learner_ids.view(-1, 1).to(like.device), counter, stream, dtype)
+    return (std * draw).view(like.shape).to(like.dtype)
+
+
 class LearnerModule(nn.Module):
     """Base for batched-over-learners models: per-learner initialization and selection."""
 
@@ -36,10 +46,7 @@ class LearnerModule(nn.Module):
         """
         with torch.no_grad():
             for k, (_, p) in enumerate(sorted(self.named_parameters())):
-                n_per = p[0].numel()
-                counter = torch.arange(n_per, device=p.device).view(1, -1)
-                draw = rng.normal(seed, learner_ids.view(-1, 1).to(p.device), counter, stream + 16 * k)
-                p.copy_(std * draw.view(p.shape).to(p.dtype))
+                p.copy_(normal_weights(seed, learner_ids, p, stream + 16 * k, std))
 
     def select(self, learners: torch.Tensor | list[int]) -> LearnerModule:
         """A copy holding only the given learners' weights (in that order), same dtype and device."""

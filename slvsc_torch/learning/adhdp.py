@@ -81,6 +81,7 @@ from torch.func import grad
 
 from slvsc_torch import rng
 from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
+from slvsc_torch.control.batched import normal_weights
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.critic import LinearInWeights
 from slvsc_torch.control.surface import sliding_surface, utility
@@ -367,17 +368,16 @@ class ADHDP(LearningRule):
         near = (top - log.amin(1)).double() <= h["reinit_spread"] * top.double()
         redraw = failed & (log >= 0).all(1) & near
         reinits = state["reinits"] + redraw.long()
-        ids, seed = state["ids"].view(-1, 1), state["seed"]
+        seed, ids = state["seed"], state["ids"]
         fresh: dict[str, dict[str, torch.Tensor]] = {}
         for model, stream, std in (("critic", rng.STREAM_CRITIC_REINIT, st.critic_init_std),
                                    ("actor", rng.STREAM_ACTOR_REINIT, st.actor_init_std)):  # fmt: skip
             fresh[model] = {}
             for k, name in enumerate(sorted(params[model])):
                 w = params[model][name]
-                n_per = w[0].numel()
-                counter = reinits.view(-1, 1) * n_per + torch.arange(n_per, device=w.device)
-                draw = std * rng.normal(seed, ids, counter, stream + 16 * k, torch.float64)
-                fresh[model][name] = torch.where(_per_learner(redraw, w), draw.view(w.shape).to(w.dtype), w)
+                first = reinits.view(-1, 1) * w[0].numel()  # this learner's reinits-th draw
+                draw = normal_weights(seed, ids, w, stream + 16 * k, std, first, torch.float64)
+                fresh[model][name] = torch.where(_per_learner(redraw, w), draw, w)
         log = torch.where(redraw.unsqueeze(-1), -1, log)
         return {"params": {**params, **fresh}, "trial_log": log, "reinits": reinits}
 
