@@ -59,11 +59,14 @@ def test_a_step_that_differs_only_inside_the_loop_is_not_served_another_steps_gr
     torch.testing.assert_close(other.state["params"]["actor"]["W"], eager.state["params"]["actor"]["W"])
 
 
-def test_a_plant_on_the_generic_euler_lagrange_solve_compiles_into_a_cacheable_graph():
+@pytest.mark.parametrize("lapack", [False, True])
+def test_a_plant_on_the_generic_euler_lagrange_solve_compiles_into_a_cacheable_graph(lapack, monkeypatch):
     # torch.linalg.solve's error check is an effect, which inductor's cache refuses: every run of
-    # such a plant would compile from cold (base.py uses solve_ex)
-    from slvsc_torch.plants import Pendulum
+    # such a plant would compile from cold (base.py uses solve_ex past SMALL_N coordinates)
+    from slvsc_torch.plants import Pendulum, base
 
+    if lapack:  # the solve of a plant with more than SMALL_N coordinates
+        monkeypatch.setattr(base, "SMALL_N", 0)
     plant = Pendulum()  # no closed-form accelerations: the generic D^-1 (u - C q' - phi)
     bypassed = _inductor("fxgraph_cache_bypass")
     step = compile_step(lambda x, a: plant.step(x, a))

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from torch.fx.experimental.proxy_tensor import make_fx
 
 from slvsc_torch.plants import Acrobot, CartPole, Pendulum, TripleLinkCartPole, TwoLinkArm
+from slvsc_torch.plants.base import solve_small
 
 F64 = torch.float64
 # frictionless, physical forms (friction is the non-conservative part of C)
@@ -166,3 +167,28 @@ def test_the_two_link_arms_target_is_a_config_argument():
         TwoLinkArm(target=[0.1])
     with pytest.raises(ValueError, match=r"^m2=0.0 is not allowed; it must be > 0$"):
         TwoLinkArm(m2=0.0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+def test_the_written_out_elimination_solves_eq2_as_lapack_does(n):
+    """``solve_small`` (Eq. 2's ``D^{-1} (u - C q' - phi)`` as element-wise arithmetic) against numpy's
+    LAPACK solve, on random symmetric positive definite matrices, a batch of them at once."""
+    rng = np.random.default_rng(n)
+    m = rng.normal(size=(32, n, n))
+    D = m @ m.transpose(0, 2, 1) + 0.1 * np.eye(n)  # SPD, some of them poorly conditioned
+    b = rng.normal(size=(32, n))
+    got = solve_small(torch.tensor(D), torch.tensor(b)).numpy()
+    np.testing.assert_allclose(got, np.linalg.solve(D, b[..., None])[..., 0], rtol=1e-9, atol=1e-9)
+
+
+def test_every_shipped_plant_on_the_generic_solve_gives_lapacks_accelerations():
+    """The plants that use the generic Eq. (2) (not a closed form) agree with ``torch.linalg.solve``."""
+    for name in ("acrobot", "pendulum", "triple_link_cartpole", "two_link_arm"):
+        plant = PLANTS[name]()
+        x = states(plant, 7)
+        n = plant.n_coords
+        q, qd = x[..., :n], x[..., n:]
+        a = torch.randn(x.shape[0], plant.n_inputs, generator=torch.Generator().manual_seed(1), dtype=F64)
+        rhs = plant.generalized_force(a) - plant.velocity_forces(q, qd) - plant.potential_forces(q)
+        want = torch.linalg.solve(plant.mass_matrix(q), rhs)
+        torch.testing.assert_close(plant.accelerations(q, qd, a), want, rtol=1e-10, atol=1e-10, msg=name)

@@ -104,10 +104,16 @@ def evaluate(
         draw = NoiseDraw(level, seed_t, learner, k * episodes + episode, "eval") if level else None
         t = closed_loop_step(true_plant, controller.act, x, limits, draw)
         x_next = t.x_next
-        newly = t.failed & ~failed
-        failed = failed | newly
-        # a failed episode stops where it failed; its |q| stays in the record
-        x = torch.where((failed & ~newly).unsqueeze(-1), x, x_next)
+        # ``failed`` is carried as 0.0 / 1.0, not as bools, and the state is put together component by
+        # component: inductor's CPU code loads and stores bools a byte at a time and writes a state's
+        # few components with masked vector stores (with the plant's stack, EulerLagrangePlant.dynamics,
+        # the cart-pole's frozen step ran 2.3x faster without them)
+        stop = failed > 0.5  # failed before this step: a failed episode stops where it failed, and
+        failed = torch.maximum(failed, t.failed.to(x.dtype))  # its |q| stays in the record
+        x = torch.stack(
+            [torch.where(stop, now, nxt) for now, nxt in zip(x.unbind(-1), x_next.unbind(-1), strict=True)],
+            -1,
+        )
         q = x[..., checked].abs().nan_to_num(nan=float("inf"))  # counted from settle_s on
         max_abs = torch.where(k >= settle, torch.maximum(max_abs, q), max_abs)
         return x, failed, max_abs
@@ -128,7 +134,7 @@ def evaluate(
         return while_loop(lambda i, *_: i < end, body, (k.clone(), x, failed, max_abs))[1:]
 
     run = compile_step(steps_from, share) if compile else steps_from
-    failed = out_of_bounds(x, limits)
+    failed = out_of_bounds(x, limits).to(dtype)
     max_abs = torch.zeros(n, episodes, len(checked), dtype=dtype, device=device)
     traj = [x[0, 0].clone()]  # learner 0, episode 0 (kept when ``record``)
     compile_s = 0.0
@@ -145,6 +151,7 @@ def evaluate(
         x, failed, max_abs = run(x, failed, max_abs, kt, et, settle_t, level, params)
         if record:
             traj.append(x[0, 0].clone())
+    failed = failed > 0.5
     success = ~failed.any(-1) & (max_abs <= band).all(-1).all(-1)
     return EvalResult(
         success=success,

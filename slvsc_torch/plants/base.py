@@ -34,6 +34,36 @@ def out_of_bounds(x: torch.Tensor, limits: torch.Tensor) -> torch.Tensor:
     return ((x.abs() > limits.to(x.dtype)) | ~x.isfinite()).any(-1)
 
 
+# A mass matrix of at most this many coordinates is solved by elimination written out element by
+# element (``solve_small``), which a compiled step fuses with the plant's other arithmetic; a larger one
+# by LAPACK (``torch.linalg.solve_ex``), a call of its own per step.
+SMALL_N = 6
+
+
+def solve_small(D: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``D^{-1} b`` for ``D (..., n, n)``, ``b (..., n)``: Gaussian elimination without pivoting, unrolled.
+
+    Without pivoting because a mass matrix is symmetric positive definite (Property 1 of Eq. 1), for
+    which elimination needs no pivoting and is stable. A singular ``D`` gives a non-finite result,
+    which the trainer counts as a failure, as ``solve_ex``'s does.
+    """
+    n = b.shape[-1]
+    A = [[D[..., i, j] for j in range(n)] for i in range(n)]
+    r = [b[..., i] for i in range(n)]
+    for k in range(n):
+        for i in range(k + 1, n):
+            f = A[i][k] / A[k][k]
+            A[i] = [A[i][j] - f * A[k][j] if j > k else A[i][j] for j in range(n)]
+            r[i] = r[i] - f * r[k]
+    out: list[torch.Tensor] = [r[0]] * n
+    for i in reversed(range(n)):
+        s = r[i]
+        for j in range(i + 1, n):
+            s = s - A[i][j] * out[j]
+        out[i] = s / A[i][i]
+    return torch.stack(out, -1)
+
+
 def constant_like(like: torch.Tensor, value: float | torch.Tensor) -> torch.Tensor:
     """``value`` at every element of ``like`` (its shape, dtype and device); unlike ``torch.full_like``
     it takes a 0-dim tensor (a bound physical parameter) without reading its value out of a graph."""
@@ -193,7 +223,12 @@ class EulerLagrangePlant:
 
     def velocity_forces(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
         """The product ``C(q, q') q'``; override where ``C`` alone is singular (0/0 friction)."""
-        return (self.coriolis_matrix(q, qd) @ qd.unsqueeze(-1)).squeeze(-1)
+        C = self.coriolis_matrix(q, qd)
+        n = qd.shape[-1]  # element by element, not a batched matmul: a compiled step fuses it
+        rows = [
+            sum((C[..., i, j] * qd[..., j] for j in range(1, n)), C[..., i, 0] * qd[..., 0]) for i in range(n)
+        ]
+        return torch.stack(rows, -1)
 
     def potential_forces(self, q: torch.Tensor) -> torch.Tensor:
         """Conservative force ``phi(q)``, shape ``(..., n)``."""
@@ -220,10 +255,13 @@ class EulerLagrangePlant:
     def el_accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """``q'' = D(q)^{-1} (u - C(q, q') q' - phi(q))`` by a batched linear solve."""
         rhs = self.generalized_force(a) - self.velocity_forces(q, qd) - self.potential_forces(q)
+        D = self.mass_matrix(q)
+        if self.n_coords <= SMALL_N:  # written out: the frozen step of the acrobot 3.6x faster
+            return solve_small(D, rhs)
         # solve_ex, not solve: solve's error check is an effect in a compiled graph, which inductor's
         # cache refuses (every run of such a plant then compiled from cold, 30-50 s); a singular D gives
         # a non-finite state instead of an exception, which the trainer counts as a failure
-        return torch.linalg.solve_ex(self.mass_matrix(q), rhs.unsqueeze(-1))[0].squeeze(-1)
+        return torch.linalg.solve_ex(D, rhs.unsqueeze(-1))[0].squeeze(-1)
 
     def accelerations(self, q: torch.Tensor, qd: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Generalized accelerations ``q''``; the generic Euler-Lagrange solve unless overridden."""
@@ -233,7 +271,9 @@ class EulerLagrangePlant:
         """Continuous-time state derivative ``x' = (q', q'')`` for the command ``a``, Eq. (2)."""
         n = self.n_coords
         q, qd = x[..., :n], x[..., n:]
-        return torch.cat((qd, self.accelerations(q, qd, a)), dim=-1)
+        # a stack of components, not a cat of the halves: inductor's CPU code writes a cat's (..., n)
+        # halves with masked vector stores, which made the frozen evaluation step 1.35x slower
+        return torch.stack((*qd.unbind(-1), *self.accelerations(q, qd, a).unbind(-1)), dim=-1)
 
     def step(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """State after one sampling period ``tau`` with ``a`` held constant (Eq. 7c)."""
