@@ -25,13 +25,16 @@ them.
     python scripts/bench/bench_learn.py --memory         # peak RSS after 30 s and 300 s of learning
     python scripts/bench/bench_learn.py --against be3dcaa --learners 1 4096   # side by side with a commit
     python scripts/bench/bench_learn.py --against be3dcaa --train --cold      # whole train.py runs, too
+    python scripts/bench/bench_learn.py --against e691bdf --eval --override plant=acrobot  # evaluation
 
 ``--against REV`` checks REV out in a temporary git worktree and times each case through each tree's
 own ``scripts/train.py``, the two trees alternating, so that both see the same machine at the same
 hour: learner steps per second from the difference of a short and a long run (``--learn-s``; the
 compile, imports and evaluation cancel), the whole default run from the shell with inductor's cache
-warm (``--train``) and from an empty cache (``--cold``). ``--against-override`` adds overrides for
-REV alone (``engine=fused_compiled`` selects the hand-derived engine at 70e5ed2).
+warm (``--train``) and from an empty cache (``--cold``), and the frozen evaluation's learner-episode
+steps per second (``--eval``: ``eval_wall_s`` of a run with 1 s of learning, its compile apart).
+``--against-override`` adds overrides for REV alone (``engine=fused_compiled`` selects the
+hand-derived engine at 70e5ed2).
 """
 
 from __future__ import annotations
@@ -351,12 +354,23 @@ def against(args) -> None:
                     print(f"  {what} {k} repeat {r}: {got[k][-1]:.4g}", file=sys.stderr, flush=True)
             return statistics.median(got["rev"]), statistics.median(got["head"])
 
-        for n in args.learners or [1, 4096]:
+        for n in [] if args.eval and not args.learners else args.learners or [1, 4096]:
             rev, new = alternate(lambda k, n=n: loop_rate(trees[k], extra[k], n, args.learn_s, args.threads),
                                  f"N={n}")  # fmt: skip
             rows.append((f"learner steps/s, N={n} (learning loop)", rev, new, new / rev, fmt_rate))
             ms = lambda r, n=n: f"{1e3 * n / r:.4f}"  # noqa: E731
             rows.append((f"ms per step, N={n}", rev, new, new / rev, ms))
+        if args.eval:  # the frozen evaluation of the config (eval.*), its compile apart (eval_wall_s)
+            cfg = compose([f"learners={args.eval_learners}", *args.override])
+            per_learner = cfg.eval.episodes * round(cfg.eval.episode_s / float(cfg.plant["tau"]))
+
+            def eval_rate(k):
+                over = [f"learners={args.eval_learners}", "learn_s=1", "log.tensorboard=false", *extra[k]]
+                return args.eval_learners * per_learner / train_run(trees[k], over)[1]["eval_wall_s"]
+
+            rev, new = alternate(eval_rate, "evaluation")
+            name = f"learner-episode steps/s, frozen evaluation, N={args.eval_learners}"
+            rows.append((name, rev, new, new / rev, fmt_rate))
         # the whole default run: each tree's own compile default, only the user's overrides
         plain = {k: [x for x in v if x != "compile=always"] for k, v in extra.items()}
         if args.train:
@@ -416,6 +430,9 @@ def main() -> None:
     p.add_argument("--learn-s", nargs=2, type=float, default=[5.0, 15.0], help="--against: short, long run")
     p.add_argument("--train", action="store_true", help="--against: the default train.py, warm cache")
     p.add_argument("--cold", action="store_true", help="--against: the default train.py, empty cache")
+    p.add_argument("--eval", action="store_true", help="--against: the frozen evaluation's rate (alone "
+                   "unless --learners is given)")  # fmt: skip
+    p.add_argument("--eval-learners", type=int, default=1000, help="--against --eval: learners (1000)")
     p.add_argument("--memory-child", type=float, default=None, dest="child_seconds", help=argparse.SUPPRESS)
     args = p.parse_args()
     unknown = sorted(set(args.impl) - set(IMPLEMENTATIONS))
