@@ -63,3 +63,13 @@ def closed_loop_step(
         force = actuate(u, noise.level, noise.seed, noise.learner, noise.counter, noise.phase)
     x_next = plant.step(x, force)
     return Transition(y=y, u=u, x_next=x_next, failed=out_of_bounds(x_next, limits))
+
+
+def where_rows(mask: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """``torch.where(mask.unsqueeze(-1), a, b)`` for states ``(..., 2n)``, put together component by
+    component: as one op over the last axis, inductor's CPU code writes a state's few components with a
+    masked vector store per row (the cart-pole's frozen step 54 M learner-episode steps/s with this,
+    47.5 M without; the learning step 1.03x, the same bits)."""
+    return torch.stack(
+        [torch.where(mask, ai, bi) for ai, bi in zip(a.unbind(-1), b.unbind(-1), strict=True)], -1
+    )

@@ -192,3 +192,14 @@ def test_every_shipped_plant_on_the_generic_solve_gives_lapacks_accelerations():
         rhs = plant.generalized_force(a) - plant.velocity_forces(q, qd) - plant.potential_forces(q)
         want = torch.linalg.solve(plant.mass_matrix(q), rhs)
         torch.testing.assert_close(plant.accelerations(q, qd, a), want, rtol=1e-10, atol=1e-10, msg=name)
+
+
+def test_the_state_select_written_per_component_is_torch_where_on_whole_states():
+    """``closed_loop.where_rows`` (restarts, a failed episode held) against one ``torch.where``."""
+    from slvsc_torch.closed_loop import where_rows
+
+    g = torch.Generator().manual_seed(3)
+    a, b = torch.randn(5, 7, 4, generator=g), torch.randn(5, 7, 4, generator=g)
+    mask = torch.rand(5, 7, generator=g) < 0.5
+    assert mask.any() and not mask.all()
+    assert torch.equal(where_rows(mask, a, b), torch.where(mask.unsqueeze(-1), a, b))

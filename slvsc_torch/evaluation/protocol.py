@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import torch
 from torch._higher_order_ops import while_loop
 
-from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
+from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step, where_rows
 from slvsc_torch.compiling import compile_step
 from slvsc_torch.control.controller import Controller
 from slvsc_torch.evaluation.metrics import wilson_interval
@@ -104,16 +104,11 @@ def evaluate(
         draw = NoiseDraw(level, seed_t, learner, k * episodes + episode, "eval") if level else None
         t = closed_loop_step(true_plant, controller.act, x, limits, draw)
         x_next = t.x_next
-        # ``failed`` is carried as 0.0 / 1.0, not as bools, and the state is put together component by
-        # component: inductor's CPU code loads and stores bools a byte at a time and writes a state's
-        # few components with masked vector stores (with the plant's stack, EulerLagrangePlant.dynamics,
-        # the cart-pole's frozen step ran 2.3x faster without them)
+        # ``failed`` is carried as 0.0 / 1.0, not as bools: inductor's CPU code loads and stores bools a
+        # byte at a time (35-37.5 M learner-episode steps/s without them, against 23.5 M, on the cart-pole)
         stop = failed > 0.5  # failed before this step: a failed episode stops where it failed, and
         failed = torch.maximum(failed, t.failed.to(x.dtype))  # its |q| stays in the record
-        x = torch.stack(
-            [torch.where(stop, now, nxt) for now, nxt in zip(x.unbind(-1), x_next.unbind(-1), strict=True)],
-            -1,
-        )
+        x = where_rows(stop, x, x_next)
         q = x[..., checked].abs().nan_to_num(nan=float("inf"))  # counted from settle_s on
         max_abs = torch.where(k >= settle, torch.maximum(max_abs, q), max_abs)
         return x, failed, max_abs

@@ -80,7 +80,7 @@ from torch._higher_order_ops import while_loop
 from torch.func import grad
 
 from slvsc_torch import rng
-from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step
+from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step, where_rows
 from slvsc_torch.control.batched import normal_weights
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.critic import LinearInWeights
@@ -326,7 +326,7 @@ class ADHDP(LearningRule):
         plant = self.plant if self.eager else self.plant.with_parameters(state["plant"])
         t = closed_loop_step(plant, lambda y: ctrl.act(y, params), x, self.limits, draw, flip)
         y, u, failed = t.y, t.u, t.failed
-        x_next = torch.where(t.x_next.isfinite().all(-1, keepdim=True), t.x_next, x)  # never into the weights
+        x_next = where_rows(t.x_next.isfinite().all(-1), t.x_next, x)  # never into the weights
         y_next = x_next
         if level:  # the reading the next step acts on (the same draw: one reading per sample)
             y_next = measure(x_next, level, seed, ids, (step + 1).expand_as(ids))
@@ -351,7 +351,7 @@ class ADHDP(LearningRule):
         if self.eager and not bool(failed.any()):
             new["x"] = x_next
         else:
-            new["x"] = torch.where(failed.unsqueeze(-1), self.fresh_states(seed, next_step, ids), x_next)
+            new["x"] = where_rows(failed, self.fresh_states(seed, next_step, ids), x_next)
         return new, {"x": x_next, "s": s_next, "U": U_next, "u": u, "failed": failed, **stats}
 
     def _reinit(self, state: State, params: dict, failed: torch.Tensor) -> dict:
