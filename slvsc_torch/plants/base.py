@@ -43,7 +43,7 @@ SMALL_N = 6
 def solve_small(D: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     """``D^{-1} b`` for ``D (..., n, n)``, ``b (..., n)``: Gaussian elimination without pivoting, unrolled.
 
-    Without pivoting because a mass matrix is symmetric positive definite (Property 1 of Eq. 1), for
+    Without pivoting because a mass matrix is symmetric positive definite (Section 2, below Eq. 1), for
     which elimination needs no pivoting and is stable. A singular ``D`` gives a non-finite result,
     which the trainer counts as a failure, as ``solve_ex``'s does.
     """
@@ -256,7 +256,9 @@ class EulerLagrangePlant:
         """``q'' = D(q)^{-1} (u - C(q, q') q' - phi(q))`` by a batched linear solve."""
         rhs = self.generalized_force(a) - self.velocity_forces(q, qd) - self.potential_forces(q)
         D = self.mass_matrix(q)
-        if self.n_coords <= SMALL_N:  # written out: the frozen step of the acrobot 3.6x faster
+        # written out (with b6929fa's other changes the acrobot's frozen step ran 2.9x faster, the pendulum's
+        # 12.9x: LAPACK was a call per step outside the fused kernel)
+        if self.n_coords <= SMALL_N:
             return solve_small(D, rhs)
         # solve_ex, not solve: solve's error check is an effect in a compiled graph, which inductor's
         # cache refuses (every run of such a plant then compiled from cold, 30-50 s); a singular D gives
