@@ -69,7 +69,7 @@ def where_rows(mask: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Te
     """``torch.where(mask.unsqueeze(-1), a, b)`` for states ``(..., 2n)``, put together component by
     component: as one op over the last axis, inductor's CPU code writes a state's few components with a
     masked vector store per row (the cart-pole's frozen step 54 M learner-episode steps/s with this,
-    47.5 M without; the learning step 1.03x, the same bits)."""
+    47.5 M without; the learning step 1.05x, the same bits)."""
     return torch.stack(
         [torch.where(mask, ai, bi) for ai, bi in zip(a.unbind(-1), b.unbind(-1), strict=True)], -1
     )
