@@ -62,5 +62,5 @@ def action_product(psi: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
     """
     # one product per actuator, not an outer product flattened: with two or more actuators that made
     # the compiled step find each feature with 64-bit index arithmetic (the two-link arm's learning step
-    # 3.5x slower, the same bits)
+    # 3.4x slower, the same bits)
     return torch.cat((psi, *(psi * u[..., i : i + 1] for i in range(u.shape[-1]))), dim=-1)
