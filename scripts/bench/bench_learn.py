@@ -50,6 +50,7 @@ if "--warm-cache" not in sys.argv and "--against" not in sys.argv:
 import argparse
 import contextlib
 import json
+import math
 import re
 import resource
 import statistics
@@ -315,10 +316,7 @@ def loop_rate(tree: Path, extra: list[str], learners: int, lengths: list[float],
     steps = runs[1]["learn_steps"] - runs[0]["learn_steps"]
     dt = runs[1]["learn_wall_s"] - runs[0]["learn_wall_s"]
     if dt <= 0:  # the learning time is below the jitter of what the difference should cancel (a compile)
-        raise SystemExit(
-            f"bench_learn: the {lengths[1]:g}-s run learned no slower than the {lengths[0]:g}-s run "
-            f"in {tree}; give longer runs (--learn-s 20 80)"
-        )
+        return math.nan  # a timed repeat stops on it (alternate); the untimed first one may meet it
     return learners * steps / dt
 
 
@@ -345,12 +343,19 @@ def against(args) -> None:
         extra["rev"] += args.against_override
 
         def alternate(measure, what: str):
-            for k in trees:  # a first, untimed run of each: inductor's cache then holds both trees' graphs
+            # a first, untimed run of each: inductor's cache then holds both trees' graphs (a fresh worktree's
+            # first short run may still compile from cold, so its loop rate can come out NaN)
+            for k in trees:
                 measure(k)
             got = {"rev": [], "head": []}
             for r in range(args.repeats):
                 for k in ("rev", "head") if r % 2 == 0 else ("head", "rev"):
                     got[k].append(measure(k))
+                    if math.isnan(got[k][-1]):
+                        raise SystemExit(
+                            f"bench_learn: {what}: the long run learned no slower than the short one in "
+                            f"{trees[k]}; give longer runs (--learn-s 20 80)"
+                        )
                     print(f"  {what} {k} repeat {r}: {got[k][-1]:.4g}", file=sys.stderr, flush=True)
             return statistics.median(got["rev"]), statistics.median(got["head"])
 
