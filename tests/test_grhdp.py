@@ -129,3 +129,102 @@ def test_grhdp_learners_stepped_in_blocks_are_the_learners_stepped_together():
     assert not torch.equal(
         whole.state["params"]["reference"]["W"], trainer(3).state["params"]["reference"]["W"]
     )
+
+
+def _raw_rule(settings: ADHDPSettings, *, actor=True, **kw) -> GrHDP:
+    n = 3
+    ctrl = SelfLearningController(
+        RawLinearCritic(n, state_dim=5), RawLinearActor(n, state_dim=4) if actor else None,
+        OutputMap(F, "bang_bang", "tanh"), 10.0, [2.0, 12.0],
+    ).to(torch.float64)  # fmt: skip
+    ctrl.critic.init_parameters(1, torch.arange(n), 100, 0.3)
+    if actor:
+        ctrl.actor.init_parameters(1, torch.arange(n), 200, 0.3)
+    kw = {"dtype": torch.float64, "lr_reference": LF,
+          "reference": {"_target_": "slvsc_torch.control.critic.RawLinearCritic"}, **kw}  # fmt: skip
+    return GrHDP(ctrl, CartPole(), settings, **kw)
+
+
+def _update(rule: GrHDP):
+    t = lambda v: torch.tensor(v, dtype=torch.float64)  # noqa: E731
+    state = rule.init_state()
+    out = rule.update(state, t(X), t(U_APPLIED).view(3, 1), t(X_NEXT), t(U_NEXT), torch.tensor(FAILED))
+    return state, out
+
+
+def test_grhdp_holds_the_action_model_on_a_failing_step_by_default():
+    """``actor.update_on_failure=false`` (the default) holds the action model where the trial failed,
+    as in ADHDP; the other learners' action models move."""
+    state, out = _update(_raw_rule(ADHDPSettings(actor_explore=0.0)))
+    before, after = state["params"]["actor"]["W"], out["params"]["actor"]["W"]
+    assert torch.equal(after[2], before[2]) and not torch.equal(after[:2], before[:2])
+
+
+def test_grhdps_action_step_with_loss_j_is_the_default_step_divided_by_j():
+    """``E_a = J`` (``actor.loss=J``) against ``E_a = J^2 / 2``: the same gradient of ``J`` times 1
+    against times ``J_a``, so the default's weight change is ``J_a`` times the other's, per learner."""
+    kw = {"actor_explore": 0.0, "actor_update_on_failure": True}
+    state, half = _update(_raw_rule(ADHDPSettings(**kw)))
+    _, plain = _update(_raw_rule(ADHDPSettings(actor_loss="J", **kw)))
+    w0 = state["params"]["actor"]["W"]
+    d_half, d_plain = half["params"]["actor"]["W"] - w0, plain["params"]["actor"]["W"] - w0
+    J_a = half["stats"]["e_a"].view(3, 1, 1)
+    assert (d_plain.abs().sum((1, 2)) > 1e-6).all()  # every learner moved
+    torch.testing.assert_close(d_half, J_a * d_plain, rtol=1e-10, atol=1e-14)
+
+
+def test_a_grhdp_step_keeps_the_states_entries_and_records_j_and_both_errors():
+    rule = _raw_rule(ADHDPSettings())
+    state = rule.init_state()
+    new, record = rule.step(state)
+    assert set(new) == set(state) and set(new["params"]) == {"critic", "actor", "reference"}
+    for key in ("J", "e_c", "e_a"):
+        assert record[key].shape == (3,) and record[key].dtype == torch.float64, key
+    assert (record["e_c"] != 0).all() and (record["e_a"] != 0).all()
+
+
+def test_grhdp_takes_the_seed_and_dtype_it_is_given():
+    """Start states by the seed (ADHDP's for the same seed), every tensor in the run's dtype."""
+    a, b = _raw_rule(ADHDPSettings(), seed=0).init_state(), _raw_rule(ADHDPSettings(), seed=1).init_state()
+    assert not torch.equal(a["x"], b["x"]) and int(b["seed"]) == 1
+    from slvsc_torch.learning.adhdp import ADHDP
+
+    adhdp = ADHDP(_raw_rule(ADHDPSettings()).controller, CartPole(), seed=1, dtype=torch.float64)
+    assert torch.equal(b["x"], adhdp.init_state()["x"])
+    assert b["x"].dtype == torch.float64 and b["params"]["reference"]["W"].dtype == torch.float64
+
+
+def test_grhdps_python_defaults_are_the_configs():
+    """``GrHDP(controller, plant)`` learns as ``rule=grhdp`` does: the same reference network and rates."""
+    import inspect
+
+    from slvsc_torch.learning.adhdp import ADHDP
+    from slvsc_torch.learning.grhdp import DEFAULT_REFERENCE
+
+    params = inspect.signature(GrHDP.__init__).parameters
+    rule = compose(["rule=grhdp"]).rule
+    assert dict(rule["reference"]) == DEFAULT_REFERENCE
+    for name in ("lr_reference", "reference_cycles", "reference_init_std"):
+        assert params[name].default == rule[name], name
+    assert params["seed"].default == inspect.signature(ADHDP.__init__).parameters["seed"].default
+
+
+ADHDP_ONLY = "rule=grhdp takes critic.rule='sgd' and critic.replay=0 (RLS-TD and replay are ADHDP's)"
+
+
+def test_grhdp_refuses_each_option_it_does_not_take_and_takes_zero_rates():
+    refusals = [
+        ({"actor": False}, "rule=grhdp needs an action model (actor.model); the greedy action is ADHDP's"),
+        ({"settings": {"critic_rule": "rls"}}, ADHDP_ONLY),
+        ({"settings": {"critic_replay": 1}}, ADHDP_ONLY),
+    ]
+    limits = "rule.lr_reference must be >= 0, rule.reference_cycles >= 1, rule.reference_init_std >= 0"
+    for bad in ({"lr_reference": -0.01}, {"reference_cycles": 0}, {"reference_init_std": -0.01}):
+        refusals.append((bad, limits))
+    for kw, message in refusals:
+        settings = ADHDPSettings(**kw.pop("settings", {}))
+        with pytest.raises(ValueError) as err:
+            _raw_rule(settings, **kw)
+        assert str(err.value) == message, kw
+    rule = _raw_rule(ADHDPSettings(), lr_reference=0.0, reference_init_std=0.0)  # 0: the reference held
+    assert (rule.init_state()["params"]["reference"]["W"] == 0).all()

@@ -70,9 +70,31 @@ def test_a_step_cap_leaves_learners_unfinished_and_counted_as_failures():
     assert r.summary()["failures_mean"] == 3.0  # an unfinished learner's failures so far (6 and 0)
 
 
-def test_bad_protocol_values_are_refused():
-    with pytest.raises(ValueError, match="balance_steps"):
-        run_trials(Scripted([set()]), balance_steps=0, max_trials=1, max_steps=1, chunk=1)
+def test_bad_protocol_values_are_refused_and_the_smallest_allowed_ones_run():
+    message = "balance_steps and max_trials must be >= 1 and max_steps >= 0"
+    for bad in ({"balance_steps": 0}, {"max_trials": 0}, {"max_steps": -1}):
+        kw = {"balance_steps": 1, "max_trials": 1, "max_steps": 1, **bad}
+        with pytest.raises(ValueError, match=f"^{message}$"):
+            run_trials(Scripted([set()]), chunk=1, **kw)
+    # one step balances a trial, one failed trial ends a learner, no step runs nothing
+    r = run_trials(Scripted([set(), {1}]), balance_steps=1, max_trials=1, max_steps=1, chunk=1)
+    assert r.success.tolist() == [True, False] and r.trials.tolist() == [1, 1] and r.done.all()
+    r = run_trials(Scripted([set()]), balance_steps=1, max_trials=1, max_steps=0, chunk=1)
+    assert r.done.tolist() == [False] and r.steps.tolist() == [0]
+
+
+def test_the_counts_are_integers_and_the_longest_success_is_reported():
+    r = run_trials(Scripted([set(), {3, 7}]), balance_steps=5, max_trials=3, max_steps=100, chunk=50)
+    assert r.trials.dtype == r.steps.dtype == torch.long
+    assert r.success.dtype == r.done.dtype == torch.bool
+    assert r.summary()["trials_max"] == 3
+
+
+def test_when_no_learner_succeeds_the_trial_statistics_are_nan_and_the_longest_is_0():
+    r = run_trials(Scripted([{1, 2}, {2, 4}]), balance_steps=5, max_trials=2, max_steps=100, chunk=50)
+    s = r.summary()
+    assert s["success_rate"] == 0.0 and s["trials_max"] == 0
+    assert s["trials_mean"] != s["trials_mean"] and s["trials_median"] != s["trials_median"]  # NaN
 
 
 def _trainer(n=8):
