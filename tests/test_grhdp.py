@@ -195,18 +195,25 @@ def test_grhdp_takes_the_seed_and_dtype_it_is_given():
 
 
 def test_grhdps_python_defaults_are_the_configs():
-    """``GrHDP(controller, plant)`` learns as ``rule=grhdp`` does: the same reference network and rates."""
-    import inspect
-
+    """``GrHDP(controller, plant)`` learns as ``rule=grhdp`` does: the same seed as ADHDP's default, the
+    same reference network, initial spread and step size (compared by what they compute: a signature
+    read would not see a changed default)."""
     from slvsc_torch.learning.adhdp import ADHDP
-    from slvsc_torch.learning.grhdp import DEFAULT_REFERENCE
 
-    params = inspect.signature(GrHDP.__init__).parameters
     rule = compose(["rule=grhdp"]).rule
-    assert dict(rule["reference"]) == DEFAULT_REFERENCE
-    for name in ("lr_reference", "reference_cycles", "reference_init_std"):
-        assert params[name].default == rule[name], name
-    assert params["seed"].default == inspect.signature(ADHDP.__init__).parameters["seed"].default
+    given = {k: rule[k] for k in ("lr_reference", "reference_cycles", "reference_init_std")}
+    ctrl = _raw_rule(ADHDPSettings()).controller.float()
+    default = GrHDP(ctrl, CartPole(), ADHDPSettings(actor_explore=0.0))
+    configured = GrHDP(ctrl, CartPole(), ADHDPSettings(actor_explore=0.0), seed=0,
+                       reference=dict(rule["reference"]), **given)  # fmt: skip
+    a, b = default.init_state(), configured.init_state()
+    assert torch.equal(a["x"], ADHDP(ctrl, CartPole()).init_state()["x"])
+    for _ in range(3):
+        (a, _), (b, _) = default.step(a), configured.step(b)
+    ref_a, ref_b = a["params"]["reference"], b["params"]["reference"]
+    assert set(ref_a) == set(ref_b) and all(torch.equal(ref_a[k], ref_b[k]) for k in ref_a)
+    fresh = default.init_state()["params"]["reference"]
+    assert not all(torch.equal(ref_a[k], fresh[k]) for k in ref_a)  # it learned
 
 
 ADHDP_ONLY = "rule=grhdp takes critic.rule='sgd' and critic.replay=0 (RLS-TD and replay are ADHDP's)"
