@@ -31,19 +31,36 @@ def bsig(k):
     return (1 - np.exp(-k)) / (1 + np.exp(-k))
 
 
+def _raw_rule(settings: ADHDPSettings, *, actor=True, **kw) -> GrHDP:
+    """GrHDP on 3 learners of raw linear models (float64), their weights drawn from seed 1."""
+    n = 3
+    ctrl = SelfLearningController(
+        RawLinearCritic(n, state_dim=5), RawLinearActor(n, state_dim=4) if actor else None,
+        OutputMap(F, "bang_bang", "tanh"), 10.0, [2.0, 12.0],
+    ).to(torch.float64)  # fmt: skip
+    ctrl.critic.init_parameters(1, torch.arange(n), 100, 0.3)
+    if actor:
+        ctrl.actor.init_parameters(1, torch.arange(n), 200, 0.3)
+    kw = {"dtype": torch.float64, "lr_reference": LF,
+          "reference": {"_target_": "slvsc_torch.control.critic.RawLinearCritic"}, **kw}  # fmt: skip
+    return GrHDP(ctrl, CartPole(), settings, **kw)
+
+
+def _update(rule: GrHDP):
+    t = lambda v: torch.tensor(v, dtype=torch.float64)  # noqa: E731
+    state = rule.init_state()
+    out = rule.update(state, t(X), t(U_APPLIED).view(3, 1), t(X_NEXT), t(U_NEXT), torch.tensor(FAILED))
+    return state, out
+
+
 def test_one_grhdp_step_is_the_three_updates_written_out():
     """Raw linear models, so every gradient is a closed form: critic (path 3) on ``sigma + gamma J``,
     then the reference network (path 2) through ``J_{n+1}``'s ``sigma``, then the action model (path
     1) through critic and reference network; no reference update where the trial failed."""
     n = 3
-    ctrl = SelfLearningController(
-        RawLinearCritic(n, state_dim=5), RawLinearActor(n, state_dim=4), OutputMap(F, "bang_bang", "tanh"),
-        10.0, [2.0, 12.0],
-    ).to(torch.float64)  # fmt: skip
     st = ADHDPSettings(gamma=GAMMA, lr_critic=LC, lr_actor=LA, failure_cost=COST, actor_explore=0.0,
                        actor_update_on_failure=True)  # fmt: skip
-    rule = GrHDP(ctrl, CartPole(), st, dtype=torch.float64, lr_reference=LF,
-                 reference={"_target_": "slvsc_torch.control.critic.RawLinearCritic"})  # fmt: skip
+    rule = _raw_rule(st)  # its weights are replaced below
     g = torch.Generator().manual_seed(7)
     Wc, Wa, Wf = (0.3 * torch.randn(n, *s, generator=g, dtype=torch.float64) for s in ((7,), (1, 5), (6,)))
     state = rule.init_state()
@@ -113,13 +130,7 @@ def test_grhdp_learners_stepped_in_blocks_are_the_learners_stepped_together():
     from slvsc_torch.learning.trainer import Trainer
 
     def trainer(block):
-        models = RawLinearCritic(3, state_dim=5), RawLinearActor(3, state_dim=4)
-        ctrl = SelfLearningController(*models, OutputMap(F, "bang_bang", "tanh"), 10.0, [2.0, 12.0]).double()
-        ctrl.critic.init_parameters(1, torch.arange(3), 100, 0.3)
-        ctrl.actor.init_parameters(1, torch.arange(3), 200, 0.3)
-        rule = GrHDP(ctrl, CartPole(), ADHDPSettings(actor_explore=0.2), dtype=torch.float64, lr_reference=LF,
-                     reference={"_target_": "slvsc_torch.control.critic.RawLinearCritic"})  # fmt: skip
-        return Trainer(rule, block=block)
+        return Trainer(_raw_rule(ADHDPSettings(actor_explore=0.2)), block=block)
 
     whole, blocks = trainer(3), trainer(2)
     for _ in range(3):
@@ -129,27 +140,6 @@ def test_grhdp_learners_stepped_in_blocks_are_the_learners_stepped_together():
     assert not torch.equal(
         whole.state["params"]["reference"]["W"], trainer(3).state["params"]["reference"]["W"]
     )
-
-
-def _raw_rule(settings: ADHDPSettings, *, actor=True, **kw) -> GrHDP:
-    n = 3
-    ctrl = SelfLearningController(
-        RawLinearCritic(n, state_dim=5), RawLinearActor(n, state_dim=4) if actor else None,
-        OutputMap(F, "bang_bang", "tanh"), 10.0, [2.0, 12.0],
-    ).to(torch.float64)  # fmt: skip
-    ctrl.critic.init_parameters(1, torch.arange(n), 100, 0.3)
-    if actor:
-        ctrl.actor.init_parameters(1, torch.arange(n), 200, 0.3)
-    kw = {"dtype": torch.float64, "lr_reference": LF,
-          "reference": {"_target_": "slvsc_torch.control.critic.RawLinearCritic"}, **kw}  # fmt: skip
-    return GrHDP(ctrl, CartPole(), settings, **kw)
-
-
-def _update(rule: GrHDP):
-    t = lambda v: torch.tensor(v, dtype=torch.float64)  # noqa: E731
-    state = rule.init_state()
-    out = rule.update(state, t(X), t(U_APPLIED).view(3, 1), t(X_NEXT), t(U_NEXT), torch.tensor(FAILED))
-    return state, out
 
 
 def test_grhdp_holds_the_action_model_on_a_failing_step_by_default():

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 import torch
@@ -94,7 +95,7 @@ def test_when_no_learner_succeeds_the_trial_statistics_are_nan_and_the_longest_i
     r = run_trials(Scripted([{1, 2}, {2, 4}]), balance_steps=5, max_trials=2, max_steps=100, chunk=50)
     s = r.summary()
     assert s["success_rate"] == 0.0 and s["trials_max"] == 0
-    assert s["trials_mean"] != s["trials_mean"] and s["trials_median"] != s["trials_median"]  # NaN
+    assert math.isnan(s["trials_mean"]) and math.isnan(s["trials_median"])
 
 
 def _trainer(n=8):
