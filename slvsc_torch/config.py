@@ -74,7 +74,9 @@ class SurfaceConfig:
 @dataclass
 class CriticConfig:
     # J(x, u; Wc): a LearnerModule; rbf (RBF(s) x (1, u)), rbf_xu, quadratic, raw (paper), mlp, si_wang
-    model: dict[str, Any] = _target("slvsc_torch.control.critic.RBFCritic", centers=9, span=2.5)
+    model: dict[str, Any] = _target(
+        "slvsc_torch.control.critic.RBFCritic", centers=9, span=2.5, linear_inputs=0
+    )
     init_std: float = RULE.critic_init_std  # initial (and re-initialized) weights ~ N(0, init_std^2)
     cycles: int = RULE.critic_cycles  # critic updates per sampling step ("sgd"); with `stop`, at most
     stop: float | None = RULE.critic_stop  # a learner's cycles end once its E_c = e_c^2/2 < stop (Si: 0.05)

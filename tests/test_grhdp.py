@@ -112,6 +112,25 @@ def test_rule_grhdp_is_a_config_group_that_train_runs_unchanged(tmp_path):
     assert set(state["params"]) == {"critic", "actor", "reference"}
 
 
+def test_grhdps_sigma_enters_the_rbf_critic_on_the_grid_or_linearly():
+    """The rule appends ``sigma`` to the critic's inputs: by default the RBF critic grids it (9 x 9 x 9
+    features on the cart-pole), with ``critic.model.linear_inputs=1`` it enters as ``psi sigma`` (9 x 9
+    features, three times: ``[psi, psi u/F, psi sigma]``), and a run learns through either."""
+    from slvsc_torch.build import build_controller, build_plant, build_trainer
+
+    for linear, n_weights in ((0, 2 * 9**3), (1, 3 * 9**2)):
+        cfg = small_config(rule={"_target_": "slvsc_torch.learning.grhdp.GrHDP"},
+                           **{"critic.model.linear_inputs": linear})  # fmt: skip
+        plant = build_plant(cfg)
+        rule = build_trainer(cfg, plant, build_controller(cfg, plant)).rule
+        state = rule.init_state()
+        assert state["params"]["critic"]["W"].shape == (cfg.learners, n_weights)
+        before = state["params"]["critic"]["W"].clone()
+        for _ in range(3):
+            state, _ = rule.step(state)
+        assert not torch.equal(state["params"]["critic"]["W"], before)
+
+
 def test_bad_grhdp_arguments_are_one_line():
     with pytest.raises(ConfigError, match="rule.lr_reference"):
         from slvsc_torch.build import build_controller, build_plant, build_trainer

@@ -101,6 +101,37 @@ def test_initial_weights_of_a_learner_do_not_depend_on_how_many_learners_run():
     assert raw.W.std() > 0
 
 
+def test_rbf_critic_takes_its_last_inputs_linearly_when_told():
+    """``linear_inputs=1`` (GrHDP's ``sigma``): ``J = Wc . [psi, psi u/F, psi sigma]`` with the grid over
+    the other inputs only, written out here from the 1-D Gaussians; ``J`` is then affine in ``sigma``,
+    which the gridded critic (``linear_inputs=0``) is not."""
+    n, K = 2, 25
+    crit = RBFCritic(n, dim=3, centers=5, span=2.0, linear_inputs=1).to(torch.float64)
+    crit.init_parameters(3, torch.arange(n), 100, 0.5)
+    assert crit.W.shape == (n, 3 * K)
+    g = torch.Generator().manual_seed(0)
+    z = torch.rand(n, 6, 2, generator=g, dtype=torch.float64) * 3 - 1.5
+    u = torch.where(torch.rand(n, 6, 1, generator=g) < 0.5, -1.0, 1.0).to(torch.float64)
+    sig = torch.rand(n, 6, 1, generator=g, dtype=torch.float64) * 2 - 1
+    c = torch.linspace(-2.0, 2.0, 5, dtype=torch.float64)  # spacing 1 = the Gaussians' width
+    psi = torch.exp(-((z[..., 0:1, None] - c[:, None]) ** 2 + (z[..., 1:2, None] - c[None, :]) ** 2) / 2)
+    psi = psi.reshape(n, 6, K)  # centre (i, j) at i * 5 + j: the first coordinate varies slowest
+    W = crit.W.detach()[:, None, :]
+    by_hand = (W[..., :K] * psi).sum(-1) + (W[..., K : 2 * K] * psi * u).sum(-1)
+    by_hand = by_hand + (W[..., 2 * K :] * psi * sig).sum(-1)
+    torch.testing.assert_close(crit(torch.cat((z, sig), -1), u), by_hand, rtol=1e-12, atol=1e-12)
+
+    def bends(model):
+        J = lambda s: model(torch.cat((z, torch.full_like(sig, s)), -1), u)  # noqa: E731
+        return (J(0.0) - (J(-0.8) + J(0.8)) / 2).abs().max()
+
+    gridded = RBFCritic(n, dim=3, centers=5, span=2.0).to(torch.float64)
+    gridded.init_parameters(3, torch.arange(n), 100, 0.5)
+    assert bends(crit) < 1e-12 < 1e-3 < bends(gridded)
+    with pytest.raises(ValueError, match=r"linear_inputs=3 is not allowed; it must be in 0\.\.2"):
+        RBFCritic(n, dim=3, linear_inputs=3)
+
+
 @pytest.mark.parametrize("actor", sorted(ACTORS))
 def test_every_action_model_gives_one_switching_law_per_actuator(actor):
     ctrl = controller(critic="rbf", actor=actor, n=3, m=2)

@@ -39,20 +39,39 @@ class RBFCritic(LinearInWeights):
     The product terms let ``dJ/du_i = Wc_{u_i} . psi(z) / F_i`` change sign across states, so the critic can
     say which of the two forces is cheaper where; a critic linear in raw ``(x, u)`` cannot (see
     ``RawLinearCritic``).
+
+    ``linear_inputs=k``: the last ``k`` observed inputs are not put on the grid but enter as the action
+    does, ``J = Wc . [psi, psi u/F, psi e]`` for those inputs ``e`` (GrHDP's ``sigma``, which a rule
+    appends to ``z``). The grid then has ``centers ** (dim - k)`` features, not ``centers ** dim``.
     """
 
     obs = "s"
 
     def __init__(
-        self, n_learners: int, dim: int, n_inputs: int = 1, centers: int = 7, span: float = 3.0
+        self,
+        n_learners: int,
+        dim: int,
+        n_inputs: int = 1,
+        centers: int = 7,
+        span: float = 3.0,
+        linear_inputs: int = 0,
     ) -> None:
-        super().__init__(n_learners, dim=dim, n_inputs=n_inputs, centers=centers, span=span)
-        self.features = RBFGrid(dim, centers, span)
-        self.W = nn.Parameter(torch.zeros(n_learners, (1 + n_inputs) * self.features.n_features))
+        if not 0 <= linear_inputs < dim:
+            raise ValueError(f"linear_inputs={linear_inputs!r} is not allowed; it must be in 0..{dim - 1}")
+        super().__init__(
+            n_learners, dim=dim, n_inputs=n_inputs, centers=centers, span=span, linear_inputs=linear_inputs
+        )
+        self.n_grid = dim - linear_inputs
+        self.features = RBFGrid(self.n_grid, centers, span)
+        n_terms = 1 + n_inputs + linear_inputs
+        self.W = nn.Parameter(torch.zeros(n_learners, n_terms * self.features.n_features))
 
     def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
-        return action_product(self.features(obs), u)
+        psi = self.features(obs[..., : self.n_grid])
+        if self.n_grid == obs.shape[-1]:
+            return action_product(psi, u)
+        return action_product(psi, torch.cat((u, obs[..., self.n_grid :]), dim=-1))
 
 
 class StateActionRBFCritic(LinearInWeights):
