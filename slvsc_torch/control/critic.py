@@ -61,7 +61,7 @@ class RBFCritic(LinearInWeights):
         super().__init__(
             n_learners, dim=dim, n_inputs=n_inputs, centers=centers, span=span, linear_inputs=linear_inputs
         )
-        self.n_grid = dim - linear_inputs
+        self.n_grid, self.linear_inputs = dim - linear_inputs, linear_inputs
         self.features = RBFGrid(self.n_grid, centers, span)
         n_terms = 1 + n_inputs + linear_inputs
         self.W = nn.Parameter(torch.zeros(n_learners, n_terms * self.features.n_features))
@@ -69,7 +69,7 @@ class RBFCritic(LinearInWeights):
     def phi(self, obs: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """The feature vector ``J`` is linear in: ``J = W . phi(obs, u)`` (used by ``critic_rule="rls"``)."""
         psi = self.features(obs[..., : self.n_grid])
-        if self.n_grid == obs.shape[-1]:
+        if not self.linear_inputs:
             return action_product(psi, u)
         return action_product(psi, torch.cat((u, obs[..., self.n_grid :]), dim=-1))
 
