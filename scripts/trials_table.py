@@ -4,6 +4,7 @@
     python scripts/trials_table.py --methods default nonlinear --starts he --learners 1000
     python scripts/trials_table.py --methods grhdp --conditions 0 1 5
     python scripts/trials_table.py --methods si_wang --learners 20 --conditions 0 --starts zero
+    python scripts/trials_table.py --plant triple_link_cartpole --learners 100   # their Table 5's columns
 
 Each row runs ``python scripts/train.py protocol=trials <method> <condition> <starts>`` (printed in
 the table) in this process: every learner learns online, restarting after each failure, until one
@@ -38,6 +39,18 @@ CONDITIONS = [
     ("sensors Gaussian var 0.1", ["noise.sensor_gaussian_var=0.1"], (100, 164), (100, 15.0)),
     ("sensors Gaussian var 0.2", ["noise.sensor_gaussian_var=0.2"], (100, 193), (100, 21.3)),
 ]
+# the triple link's columns (He, Ni and Fu, Table 5; Si and Wang's figures as they quote them), in the
+# order of CONDITIONS
+TRIPLE_LINK_ANCHORS = [
+    ((97, 1194), (99, 571.4)),
+    ((92, 1239), (99, 596.9)),
+    ((84, 1852), (99, 673.1)),
+    ((89, 1317), (99, 620.1)),
+    ((80, 1712), (99, 657.9)),
+    ((85, 1508), (80, 1170.4)),
+    ((76, 1993), (50, 1372.2)),
+]
+PLANTS = ("cartpole", "triple_link_cartpole")
 METHODS = {
     "default": [],
     "nonlinear": ["critic=mlp", "actor=mlp"],
@@ -59,6 +72,8 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", nargs="+", default=["default"], choices=list(METHODS))
     ap.add_argument("--conditions", nargs="+", type=int, default=list(range(len(CONDITIONS))),
                     help="indices into the seven conditions (0: noise free)")  # fmt: skip
+    ap.add_argument("--plant", default="cartpole", choices=list(PLANTS),
+                    help="the plant, and the papers' columns for it")  # fmt: skip
     ap.add_argument("--starts", default="plant", choices=list(STARTS))
     ap.add_argument("--learners", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=0)
@@ -70,21 +85,30 @@ def main(argv=None) -> int:
     if bad:
         print(f"error: --conditions {bad} is not allowed; allowed: 0..{len(CONDITIONS) - 1}", file=sys.stderr)
         return 2
+    if args.plant != "cartpole" and args.starts != "plant":
+        print(f"error: --starts {args.starts} is not allowed with --plant {args.plant}; allowed: plant "
+              "(he and zero are the cart-pole's states)", file=sys.stderr)  # fmt: skip
+        return 2
+    plant = [] if args.plant == "cartpole" else [f"plant={args.plant}"]
+    prefix = "" if args.plant == "cartpole" else f"{args.plant}-"  # the cart-pole's file names as before
     torch.set_num_threads(1)
     out = Path(args.out)
     rows = []
     for method in args.methods:
         for i in args.conditions:
             name, noise, si, he = CONDITIONS[i]
+            if args.plant == "triple_link_cartpole":
+                si, he = TRIPLE_LINK_ANCHORS[i]
             extra = [f"learners={args.learners}", f"seed={args.seed}", f"compile={args.compile}",
                      "log.tensorboard=false", "log.progress=false"]  # fmt: skip
-            given = ["protocol=trials", *METHODS[method], *noise, *STARTS[args.starts], *args.overrides]
+            given = ["protocol=trials", *plant, *METHODS[method], *noise, *STARTS[args.starts]]
+            given += args.overrides
             try:
                 cfg = compose([*given, *extra])
             except ConfigError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return 2
-            run_dir = out / f"{method}-{i}-{args.starts}"
+            run_dir = out / f"{prefix}{method}-{i}-{args.starts}"
             t0 = time.perf_counter()
             m = train(cfg, run_dir)
             row = {"method": method, "condition": name, "si_wang": si, "he_ni_fu": he, "metrics": m,
@@ -93,9 +117,9 @@ def main(argv=None) -> int:
             rows.append(row)
             print(_line(row), flush=True)
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"table-{args.starts}.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / f"{prefix}table-{args.starts}.json").write_text(json.dumps(rows, indent=2) + "\n")
     table = _table(rows, args)
-    (out / f"table-{args.starts}.md").write_text(table)
+    (out / f"{prefix}table-{args.starts}.md").write_text(table)
     print(table)
     return 0
 
@@ -118,10 +142,12 @@ def _table(rows: list[dict], args) -> str:
     head += " | Si and Wang: % / trials | He, Ni and Fu: % / trials |\n"
     head += "|---" * (1 + 2 * len(methods) + 2) + "|\n"
     body = ""
-    for name, _, si, he in CONDITIONS:
-        cells = {r["method"]: _cell(r["metrics"]) for r in rows if r["condition"] == name}
-        if not cells:
+    for name, *_ in CONDITIONS:
+        mine = [r for r in rows if r["condition"] == name]
+        if not mine:
             continue
+        cells = {r["method"]: _cell(r["metrics"]) for r in mine}
+        si, he = mine[0]["si_wang"], mine[0]["he_ni_fu"]
         body += f"| {name} | " + " | ".join(cells.get(m, "- | -") for m in methods)
         body += f" | {si[0]} / {si[1]} | {he[0]} / {he[1]} |\n"
     note = (f"\n{args.learners} learners, seed {args.seed}, starts `{args.starts}`; "

@@ -164,3 +164,32 @@ def test_every_row_of_the_trials_table_composes():
         assert compose(["protocol=trials", *overrides]).protocol.name == "trials"
     zero = compose(["protocol=trials", *tt.STARTS["zero"]])
     assert zero.plant["init_half_width"] == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_the_triple_link_table_runs_that_plant_beside_its_own_anchors(monkeypatch, tmp_path):
+    """``--plant triple_link_cartpole``: every row trains the triple link, and the papers' columns are
+    He, Ni and Fu's Table 5 (97% / 1194 and 99% / 571.4 noise free), not the cart-pole's."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import trials_table as tt
+
+    assert len(tt.TRIPLE_LINK_ANCHORS) == len(tt.CONDITIONS)
+    seen = []
+
+    def fake_train(cfg, run_dir):
+        seen.append((cfg.plant["_target_"], cfg.noise.actuator_uniform, run_dir.name))
+        return {"success_ci95": [0.0, 0.5], "success_rate": 0.0, "trials_mean": float("nan"),
+                "trials_median": None, "trials_max": 3, "plant_s_mean": 1.0}  # fmt: skip
+
+    monkeypatch.setattr(tt, "train", fake_train)
+    assert tt.main(["--plant", "triple_link_cartpole", "--conditions", "0", "1", "--learners", "2",
+                    "--out", str(tmp_path)]) == 0  # fmt: skip
+    tl = "slvsc_torch.plants.TripleLinkCartPole"
+    assert seen == [(tl, 0.0, "triple_link_cartpole-default-0-plant"),
+                    (tl, 0.05, "triple_link_cartpole-default-1-plant")]  # fmt: skip
+    table = (tmp_path / "triple_link_cartpole-table-plant.md").read_text()
+    assert "| noise free | 0.000 [0.000, 0.500] | - | 97 / 1194 | 99 / 571.4 |" in table
+    assert "| 100 / 6 |" not in table  # the cart-pole's anchors
+    assert tt.main(["--plant", "triple_link_cartpole", "--starts", "zero"]) == 2
