@@ -4,6 +4,6 @@ model:
   _target_: slvsc_torch.control.critic.RBFCritic
   centers: 9
   span: 2.5
-  # inputs a rule appends to s/delta (GrHDP's sigma) that enter as psi * input, not on the grid:
-  # 0 grids them too (9x more features per such input); GrHDP with 1: docs/results.md, "GrHDP"
+  # the last this many of the critic's inputs enter as psi * input instead of on the grid (9x fewer
+  # features per input). GrHDP appends sigma last: 1 takes it linearly (docs/results.md, "GrHDP")
   linear_inputs: 0
