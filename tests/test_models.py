@@ -120,6 +120,8 @@ def test_rbf_critic_takes_its_last_inputs_linearly_when_told():
     by_hand = (W[..., :K] * psi).sum(-1) + (W[..., K : 2 * K] * psi * u).sum(-1)
     by_hand = by_hand + (W[..., 2 * K :] * psi * sig).sum(-1)
     torch.testing.assert_close(crit(torch.cat((z, sig), -1), u), by_hand, rtol=1e-12, atol=1e-12)
+    one = crit.select([1])  # a selected learner (a checkpoint's model) keeps the option
+    torch.testing.assert_close(one(torch.cat((z, sig), -1)[1:], u[1:]), by_hand[1:], rtol=1e-12, atol=1e-12)
 
     def bends(model):
         J = lambda s: model(torch.cat((z, torch.full_like(sig, s)), -1), u)  # noqa: E731
