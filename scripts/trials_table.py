@@ -50,7 +50,11 @@ TRIPLE_LINK_ANCHORS = [
     ((85, 1508), (80, 1170.4)),
     ((76, 1993), (50, 1372.2)),
 ]
-PLANTS = ("cartpole", "triple_link_cartpole")
+# each plant the table runs on, and its papers' columns per condition
+ANCHORS = {
+    "cartpole": [(si, he) for _, _, si, he in CONDITIONS],
+    "triple_link_cartpole": TRIPLE_LINK_ANCHORS,
+}
 METHODS = {
     "default": [],
     "nonlinear": ["critic=mlp", "actor=mlp"],
@@ -72,7 +76,7 @@ def main(argv=None) -> int:
     ap.add_argument("--methods", nargs="+", default=["default"], choices=list(METHODS))
     ap.add_argument("--conditions", nargs="+", type=int, default=list(range(len(CONDITIONS))),
                     help="indices into the seven conditions (0: noise free)")  # fmt: skip
-    ap.add_argument("--plant", default="cartpole", choices=list(PLANTS),
+    ap.add_argument("--plant", default="cartpole", choices=list(ANCHORS),
                     help="the plant, and the papers' columns for it")  # fmt: skip
     ap.add_argument("--starts", default="plant", choices=list(STARTS))
     ap.add_argument("--learners", type=int, default=1000)
@@ -96,9 +100,8 @@ def main(argv=None) -> int:
     rows = []
     for method in args.methods:
         for i in args.conditions:
-            name, noise, si, he = CONDITIONS[i]
-            if args.plant == "triple_link_cartpole":
-                si, he = TRIPLE_LINK_ANCHORS[i]
+            name, noise, _, _ = CONDITIONS[i]
+            si, he = ANCHORS[args.plant][i]
             extra = [f"learners={args.learners}", f"seed={args.seed}", f"compile={args.compile}",
                      "log.tensorboard=false", "log.progress=false"]  # fmt: skip
             given = ["protocol=trials", *plant, *METHODS[method], *noise, *STARTS[args.starts]]
