@@ -147,6 +147,20 @@ def test_a_run_says_which_surface_it_uses_and_where_each_half_came_from():
     assert surface_line({"c0": 3.0, "delta": [1.0]}, True, 3.0, [1.0]).endswith("(set in the config)")
 
 
+def test_a_banded_coordinate_that_one_step_does_not_move_slides_sixteen_times_slower_than_the_others():
+    # the ball on a beam: the torque tilts the beam, a = 1 N m / (0.05 + 0.4 x 0.11 x 0.015^2) kg m^2
+    # = 19.996 rad/s^2, so the beam's c0 = 4 a 0.01 s / 0.1 rad = 7.998; the ball's speed does not move
+    # in one step (the torque reaches it through the beam): its c0 = 7.998 / 4^2 = 0.4999; delta_i =
+    # c0_i x 0.5 / 2.5 (both fail at 0.5)
+    from scripts.suite.suite_plants import BallBeam
+
+    a = 1.0 / (0.05 + 0.4 * 0.11 * 0.015**2)
+    c0, delta = surface_from_spec(BallBeam(), span=2.5)
+    beam = 4 * a * 0.01 / 0.1
+    assert c0 == pytest.approx([beam / 16, beam], rel=1e-9)
+    assert delta == pytest.approx([beam / 16 * 0.2, beam * 0.2], rel=1e-9)
+
+
 def test_a_banded_coordinate_that_one_step_of_input_does_not_move_gets_a_line_not_a_zero_slope():
     # the ball on a beam: one Euler step of torque tilts the beam's speed, not the ball's
     from scripts.suite.suite_plants import BallBeam

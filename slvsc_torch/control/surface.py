@@ -59,6 +59,9 @@ def discounted_cost(U: torch.Tensor, gamma: float) -> torch.Tensor:
 # values tuned on them.
 CHATTER_MARGIN = 4.0  # the residual a_i tau / c0 of a coordinate's chattering: 1/4 of its target band
 MAX_C0_TAU = 0.2  # the surface's time constant 1/c0 at least 5 sampling periods
+# a banded coordinate that one step of input does not move (a ball on a beam) is reached through the
+# others, an outer loop around them: it slides this many times slower than the slowest of them
+OUTER_LOOP = CHATTER_MARGIN**2
 
 
 def bump_acceleration(plant) -> torch.Tensor:
@@ -86,10 +89,12 @@ def surface_from_spec(
     - ``c0``: a bang-bang input changes ``s_i`` by about ``a_i tau`` per step, so ``s_i`` chatters about
       0 by that much and ``q_i`` (``q_i' = -c0_i q_i + s_i``) by ``a_i tau / c0_i``: each checked
       coordinate gets the smallest slope that keeps this within ``1 / CHATTER_MARGIN`` of its own target
-      band, at most ``MAX_C0_TAU / tau``; a coordinate without a band, or that one step does not move,
-      gets the largest of those. The paper's one slope is the special case of equal bands; one slope
-      for all (the largest) measured 0.672 against 0.922 on the Furuta pendulum, whose arm's band is
-      six times its pendulum's (docs/suite.md). One number is returned where the slopes are equal.
+      band, at most ``MAX_C0_TAU / tau``; a coordinate without a band gets the largest of those, and a
+      banded one that one step does not move the slowest over ``OUTER_LOOP``. The paper's one slope is
+      the special case of equal bands; one slope for all (the largest) measured 0.672 against 0.922 on
+      the Furuta pendulum, whose arm's band is six times its pendulum's, and 0.000 against 0.984 on
+      the ball and beam, whose ball the torque reaches through the beam (docs/suite.md). One number is
+      returned where the slopes are equal.
     - ``delta_i = c0 L_i / span`` with ``L_i`` the failure limit of ``q_i``: a state at rest on the
       limit has ``z_i = s_i / delta_i = span``, the edge of the critic's grid, so the grid covers every
       state a trial can reach at rest.
@@ -111,8 +116,9 @@ def surface_from_spec(
                 f"surface.c0=null needs a coordinate with a target band that one sampling step of input "
                 f"moves; the bump test moves none of {names}: set surface.c0"
             )
-        top = max(own.values())
-        slopes_ = [own.get(i, top) for i in range(n)]
+        top, slowest = max(own.values()), min(own.values())
+        unmoved = {i for i, _ in bands if a[i] == 0.0}
+        slopes_ = [slowest / OUTER_LOOP if i in unmoved else own.get(i, top) for i in range(n)]
         c0 = slopes_[0] if len(set(slopes_)) == 1 else slopes_
     limits = plant.failure_limits[:n]
     missing = [i for i, lim in enumerate(limits) if lim is None]
