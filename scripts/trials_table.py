@@ -103,9 +103,7 @@ def main(argv=None) -> int:
         for i in args.conditions:
             name, noise, _, _ = CONDITIONS[i]
             si, he = ANCHORS[args.plant][i]
-            # rule=si_wang runs eager whatever --compile says (its compiled step is refused: its yaml)
-            compile = "never" if method == "si_wang" else args.compile
-            extra = [f"learners={args.learners}", f"seed={args.seed}", f"compile={compile}",
+            extra = [f"learners={args.learners}", f"seed={args.seed}", f"compile={args.compile}",
                      "log.tensorboard=false", "log.progress=false"]  # fmt: skip
             given = ["protocol=trials", *plant, *METHODS[method], *noise, *STARTS[args.starts]]
             given += args.overrides

@@ -148,11 +148,6 @@ def check(cfg: Config) -> Config:
     check_arguments = getattr(rule, "check_arguments", None)  # a rule's own settings (rule.*), if it says
     if check_arguments is not None:
         check_arguments(args)
-    if cfg.compile == "always" and not getattr(rule, "COMPILES_EXACTLY", True):
-        raise ConfigError(
-            f"compile=always is not allowed with this rule ({cfg.rule['_target_']}): its compiled step "
-            "differs from its eager step (docs/literature.md); use compile=never or auto (eager)"
-        )
     else:
         _known_arguments(rule, args)
     models = [build_target("critic.model", c.model, plant, extra_inputs=rule.critic_extra_inputs)]
@@ -329,9 +324,7 @@ def build_rule(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningC
 def build_trainer(
     cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController, compile: bool = False
 ) -> Trainer:
-    rule = build_rule(cfg, plant, controller)
-    exact = getattr(rule, "COMPILES_EXACTLY", True)  # a rule whose compiled step is known wrong runs eager
-    return Trainer(rule, compile=compile and exact, share=share_key(cfg))
+    return Trainer(build_rule(cfg, plant, controller), compile=compile, share=share_key(cfg))
 
 
 def share_key(cfg: Config) -> str:

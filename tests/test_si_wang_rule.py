@@ -275,32 +275,16 @@ def test_train_runs_the_rule_on_their_protocol(tmp_path):
     assert 0.0 <= metrics["success_rate"] <= 1.0 and metrics["unfinished"] == 0
 
 
-def test_compile_always_is_refused_and_auto_runs_the_rule_eager():
-    with pytest.raises(ConfigError, match="compile=always is not allowed with this rule"):
-        compose(["rule=si_wang", "learners=2", "compile=always"])
-    from slvsc_torch.build import build_trainer
-
-    cfg = compose(["rule=si_wang", "learners=2"])
-    plant = build_plant(cfg)
-    assert not build_trainer(cfg, plant, build_controller(cfg, plant), compile=True).compiled
-
-
 @pytest.mark.slow  # compiles its own graph (a minute or two on 2 cores)
-@pytest.mark.xfail(
-    strict=True, reason="the compiled action cycles differ from the eager ones (docs/literature.md)"
-)
 def test_the_compiled_step_is_the_eager_step():
     """The inner cycles are ``while_loop``s when compiled: 200 steps of 8 learners give the eager
-    step's failures, redraws and trial lengths, and its weights to round-off. (``build_trainer`` runs
-    this rule eager, so the compiled trainer is built here directly.)"""
-    from slvsc_torch.build import share_key
-    from slvsc_torch.learning.trainer import Trainer
+    step's failures, redraws and trial lengths, and its weights to round-off."""
+    from slvsc_torch.build import build_trainer
 
     cfg = compose(["rule=si_wang", "learners=8", "seed=3"])
     plant = build_plant(cfg)
     eager, compiled = (
-        Trainer(build_rule(cfg, plant, build_controller(cfg, plant)), compile=c, share=share_key(cfg))
-        for c in (False, True)
+        build_trainer(cfg, plant, build_controller(cfg, plant), compile=c) for c in (False, True)
     )
     for t in (eager, compiled):
         for _ in range(4):

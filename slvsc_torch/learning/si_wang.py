@@ -256,6 +256,11 @@ def inner_cycles(error, update, carry: tuple, stop, most, compiled: bool) -> tup
 
     c0 = torch.zeros((), dtype=torch.long, device=carry[0].device) if compiled else 0
     halt = ~running(0, carry)[0].any()
+    if compiled:
+        # the loop's first pass always runs, a no-op for every learner whose loop has ended: torch
+        # 2.13's inductor returns wrong values for the carry of a while_loop that runs no pass
+        # (tests/test_si_wang_rule.py's compiled-equals-eager test caught it, as ADHDP's did)
+        halt = torch.zeros_like(halt)
     return loop(lambda c, halt, *_: ~halt, body, (c0, halt, *carry), compiled)[2:]
 
 
@@ -291,10 +296,6 @@ class SiWang(LearningRule):
     """Si and Wang's direct HDP on ``SiWangCritic`` and ``SiWangActor`` (the module docstring's step)."""
 
     check_arguments = staticmethod(settings_from)  # build.check runs it before any work
-    # its compiled step does not give its eager step's action updates (the strict xfail
-    # test_the_compiled_step_is_the_eager_step; docs/literature.md): build_trainer runs it eager
-    # until that is found, and compile=always is refused
-    COMPILES_EXACTLY = False
     SPEC_ARGS = tuple(f.name for f in dataclasses.fields(SiWangSettings))  # its rule.* (in **args)
 
     def __init__(
