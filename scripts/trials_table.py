@@ -63,11 +63,11 @@ METHODS = {
     "si_wang": ["rule=si_wang"],
 }
 # starts (and restarts) for the cart-pole's state (theta, y, theta', y'): the plant's (theta within
-# 0.1 rad, the rest 0); He, Ni and Fu's (theta within 0.1 deg, theta' in a small band they do not give:
-# 0.1 deg/s here, cart at rest); Si and Wang's code (the zero state)
+# 0.1 rad, the rest 0); He, Ni and Fu's (theta within 0.1 deg, theta' within about 0.5 deg/s, the cart
+# at rest: conf/rule/grhdp.yaml's); Si and Wang's code (the zero state)
 STARTS = {
     "plant": [],
-    "he": ["++plant.init_half_width=[0.0017453292519943296,0.0,0.0017453292519943296,0.0]"],
+    "he": ["++plant.init_half_width=[0.0017453292519943296,0.0,0.008726646259971648,0.0]"],
     "zero": ["++plant.init_half_width=[0.0,0.0,0.0,0.0]"],
 }
 
