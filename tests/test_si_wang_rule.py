@@ -295,3 +295,29 @@ def test_the_compiled_step_is_the_eager_step():
     for kind, params in eager.state["params"].items():
         for name, w in params.items():
             torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-10)
+
+
+@pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])
+def test_the_noise_level_is_read_from_the_state_so_one_compiled_graph_serves_every_level(rule_name):
+    """A saved compiled step is shared by configs that differ only in a noise level (``graph_key``
+    keeps which noise is on, not how much), so the step must read the level from its state: the
+    rule built for 5% actuator noise, stepped from the state of the rule built for 20%, gives the 20%
+    rule's step, and the 5% rule's own state a different one."""
+
+    def rule(level):
+        cfg = compose([f"rule={rule_name}", "learners=6", "seed=4", "compile=never",
+                       f"noise.actuator_uniform={level}", f"noise.sensor_uniform={level}"])  # fmt: skip
+        plant = build_plant(cfg)
+        return build_rule(cfg, plant, build_controller(cfg, plant))
+
+    low, high = rule(0.05), rule(0.2)
+    state = high.init_state()
+    state["x"] = state["x"] + 0.01  # off the zero state, so that the sensors' noise reads something
+    a, rec_a = low.step(state)
+    b, rec_b = high.step(state)
+    torch.testing.assert_close(rec_a["x"], rec_b["x"], rtol=0, atol=0)
+    for kind in b["params"]:
+        for name, w in b["params"][kind].items():
+            torch.testing.assert_close(a["params"][kind][name], w, rtol=0, atol=0)
+    _, rec_low = low.step({**low.init_state(), "x": state["x"]})
+    assert not torch.equal(rec_low["x"], rec_b["x"])

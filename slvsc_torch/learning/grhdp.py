@@ -193,9 +193,9 @@ class GrHDP(LearningRule):
             seed, ids, counter.expand_as(ids), self.init_half_width, rng.STREAM_INIT, self.dtype
         )
 
-    def read(self, x: torch.Tensor, seed, ids, counter) -> torch.Tensor:
-        """The networks' input ``x / scale`` of the sensors' reading of ``x``."""
-        level = self.noise.active
+    def read(self, x: torch.Tensor, level: dict, seed, ids, counter) -> torch.Tensor:
+        """The networks' input ``x / scale`` of the sensors' reading of ``x`` (``level``: the state's
+        noise levels)."""
         if level:
             x = measure(x, level, seed, ids, counter.expand_as(ids))
         return x / self.divisor.to(x.dtype)
@@ -222,9 +222,11 @@ class GrHDP(LearningRule):
             "reference": uniform_weights(seed, ids, first, self.reference_like(), STREAM_REFERENCE, r),
         }
         x = self.fresh_states(seed, zero, ids)
+        # the noise levels are tensors of the state, as ADHDP's: one compiled graph for every level
+        level = {k: torch.tensor(v, dtype=torch.float64, device=dev) for k, v in self.noise.active.items()}
         state: dict = {
             "seed": seed,
-            "hyper": {},
+            "hyper": level,
             "plant": self.plant.parameter_tensors(dev),
             "ids": ids,
             "x": x,
@@ -233,7 +235,7 @@ class GrHDP(LearningRule):
             "trial_steps": torch.zeros(n, dtype=torch.long, device=dev),
             "diverged": torch.zeros(n, dtype=torch.bool, device=dev),
             "params": params,
-            "J_prev": self.forward(params, self.read(x, seed, ids, zero))[4],
+            "J_prev": self.forward(params, self.read(x, level, seed, ids, zero))[4],
             "history": torch.zeros(n, self.rule.redraw_history, dtype=torch.long, device=dev),
             "reinits": first,
         }
@@ -246,7 +248,7 @@ class GrHDP(LearningRule):
         s_ = cast(dict, state)
         params = {k: dict(v) for k, v in s_["params"].items()}
         pc, pa, pr = params["critic"], params["actor"], params["reference"]
-        x, step, seed, ids = s_["x"], s_["step"], s_["seed"], s_["ids"]
+        x, step, seed, ids, level = s_["x"], s_["step"], s_["seed"], s_["ids"], s_["hyper"]
         F = self.force
 
         def act(y):
@@ -254,11 +256,10 @@ class GrHDP(LearningRule):
             return torch.where(v >= 0, F, -F).to(y.dtype)
 
         plant = self.plant if self.eager else self.plant.with_parameters(s_["plant"])
-        level = self.noise.active
         t = closed_loop_step(plant, act, x, self.limits, NoiseDraw(level, seed, ids, step.expand_as(ids)))
         failed = t.failed
         x_next = where_rows(t.x_next.isfinite().all(-1), t.x_next, x)
-        z = self.read(x_next, seed, ids, step + 1)
+        z = self.read(x_next, level, seed, ids, step + 1)
         v, g, s, h, J, p = self.forward(params, z)
         r = torch.where(failed, st.failure_reinforcement, 0.0).to(J.dtype)
         J_prev = s_["J_prev"]
@@ -295,7 +296,7 @@ class GrHDP(LearningRule):
             new["J_prev"] = J
         else:
             new["x"] = where_rows(failed, self.fresh_states(seed, next_step, ids), x_next)
-            J_start = self.forward(new["params"], self.read(new["x"], seed, ids, next_step))[4]
+            J_start = self.forward(new["params"], self.read(new["x"], level, seed, ids, next_step))[4]
             new["J_prev"] = torch.where(failed, J_start, J)
         return cast(State, new), {
             "x": x_next, "s": s, "U": -r, "u": t.u, "failed": failed, "J": J, "e_c": e_c0, "e_a": J.clone(),

@@ -333,9 +333,9 @@ class SiWang(LearningRule):
         ``draws``-th draw (``uniform_weights``)."""
         return uniform_weights(seed, ids, draws, like, stream, self.rule.init_range)
 
-    def read(self, x: torch.Tensor, seed, ids, counter) -> torch.Tensor:
-        """The networks' input ``x / scale`` of the sensors' reading of ``x``."""
-        level = self.noise.active
+    def read(self, x: torch.Tensor, level: dict, seed, ids, counter) -> torch.Tensor:
+        """The networks' input ``x / scale`` of the sensors' reading of ``x`` (``level``: the state's
+        noise levels)."""
         if level:
             x = measure(x, level, seed, ids, counter.expand_as(ids))
         return x / self.divisor.to(x.dtype)
@@ -353,9 +353,11 @@ class SiWang(LearningRule):
             "actor": self.draw(seed, ids, draws, like["actor"], STREAM_ACTOR),
         }
         x = self.start.expand(n, -1).clone()
+        # the noise levels are tensors of the state, as ADHDP's: one compiled graph for every level
+        level = {k: torch.tensor(v, dtype=torch.float64, device=dev) for k, v in self.noise.active.items()}
         state: dict = {
             "seed": seed,
-            "hyper": {},
+            "hyper": level,
             "plant": self.plant.parameter_tensors(dev),
             "ids": ids,
             "x": x,
@@ -364,15 +366,15 @@ class SiWang(LearningRule):
             "trial_steps": torch.zeros(n, dtype=torch.long, device=dev),
             "diverged": torch.zeros(n, dtype=torch.bool, device=dev),
             "params": params,
-            "J_prev": self.start_J(params, x, seed, ids, zero),
+            "J_prev": self.start_J(params, x, level, seed, ids, zero),
             "history": torch.zeros(n, self.rule.redraw_history, dtype=torch.long, device=dev),
             "reinits": draws,
         }
         return cast(State, state)
 
-    def start_J(self, params, x, seed, ids, counter) -> torch.Tensor:
+    def start_J(self, params, x, level, seed, ids, counter) -> torch.Tensor:
         """``J`` at a trial's start (the code's ``Jprev = J`` before the trial's first step)."""
-        z = self.read(x, seed, ids, counter)
+        z = self.read(x, level, seed, ids, counter)
         v, _ = actor_forward(params["actor"], z)
         return critic_forward(params["critic"], z, v)[0]
 
@@ -382,8 +384,7 @@ class SiWang(LearningRule):
         st = self.rule
         s = cast(dict, state)
         pc, pa = dict(s["params"]["critic"]), dict(s["params"]["actor"])
-        x, step, seed, ids = s["x"], s["step"], s["seed"], s["ids"]
-        level = self.noise.active
+        x, step, seed, ids, level = s["x"], s["step"], s["seed"], s["ids"], s["hyper"]
         F = self.force
 
         def act(y):
@@ -394,7 +395,7 @@ class SiWang(LearningRule):
         t = closed_loop_step(plant, act, x, self.limits, NoiseDraw(level, seed, ids, step.expand_as(ids)))
         failed = t.failed
         x_next = where_rows(t.x_next.isfinite().all(-1), t.x_next, x)
-        z = self.read(x_next, seed, ids, step + 1)
+        z = self.read(x_next, level, seed, ids, step + 1)
         v, g = actor_forward(pa, z)
         J, p = critic_forward(pc, z, v)
         r = torch.where(failed, st.failure_reinforcement, 0.0).to(J.dtype)
@@ -426,7 +427,7 @@ class SiWang(LearningRule):
                     for k, w in new["params"][kind].items()
                 }
             new["reinits"] = reinits
-        J_start = self.start_J(new["params"], new["x"], seed, ids, next_step)
+        J_start = self.start_J(new["params"], new["x"], level, seed, ids, next_step)
         new["J_prev"] = torch.where(failed, J_start, J)
         return cast(State, new), {
             "x": x_next, "s": torch.zeros_like(J).unsqueeze(-1), "U": -r, "u": t.u, "failed": failed,
