@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib.util
 import inspect
 import itertools
 import json
@@ -88,15 +89,28 @@ def private_copy(fn: Callable) -> types.FunctionType:
     return types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
 
 
+def inductor_cache_dir() -> Path:
+    """Inductor's cache folder, by torch's own ``cache_dir()``: its module is read from its file, so
+    that a warm run, which loads its saved steps and compiles nothing, does not import the
+    ``torch._inductor`` package (about 1.2 s, dynamo with it; docs/speed.md)."""
+    name = "torch._inductor.runtime.cache_dir_utils"
+    module = sys.modules.get(name)
+    if module is None:
+        path = Path(torch.__file__).parent / "_inductor" / "runtime" / "cache_dir_utils.py"
+        spec = importlib.util.spec_from_file_location("_slvsc_cache_dir_utils", path)
+        assert spec is not None and spec.loader is not None
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return Path(module.cache_dir())
+
+
 def compiled_marker(key: dict) -> Path:
     """The file that says a compile of the graphs described by ``key`` completed, in inductor's cache
     folder (so that clearing the cache clears it too); keyed also by torch's version, the options
     and the thread count, which change the generated code."""
-    from torch._inductor.runtime.cache_dir_utils import cache_dir
-
     full = {"key": key, "torch": torch.__version__, "options": OPTIONS, "threads": torch.get_num_threads()}
     digest = hashlib.sha256(json.dumps(full, sort_keys=True, default=str).encode()).hexdigest()[:32]
-    return Path(cache_dir()) / "slvsc_torch" / f"{digest}.compiled"
+    return inductor_cache_dir() / "slvsc_torch" / f"{digest}.compiled"
 
 
 # --- the saved step ---------------------------------------------------------------------------------
@@ -162,9 +176,7 @@ class SavedStep:
 
 
 def saved_steps_dir() -> Path:
-    from torch._inductor.runtime.cache_dir_utils import cache_dir
-
-    return Path(cache_dir()) / "slvsc_torch" / "steps"
+    return inductor_cache_dir() / "slvsc_torch" / "steps"
 
 
 def _signature(args: tuple) -> tuple:

@@ -140,7 +140,10 @@ class Trainer:
         step = self.rule.step
         first = split(self.state, self.block)[0]  # the graph steps one block of learners
         leaves, spec = tree_flatten(first)
-        _, probe = step(first, learn)  # the record's structure (one eager step, result discarded)
+        # the record's structure, from one eager step without learning (result discarded): its record
+        # is a learning step's, and it takes no gradient, so a warm run that loads its saved step never
+        # imports dynamo (torch.func.grad does, about 1 s); the trace checks that the two agree
+        _, probe = step(first, False)
         rec_leaves, rec_spec = tree_flatten(probe)
         rec_like = [(r.shape[1:], r.dtype) for r in rec_leaves]  # per learner
         n_state = len(leaves)
@@ -155,7 +158,9 @@ class Trainer:
             def body(i, traj, *carry):
                 new, out = step(tree_unflatten(list(carry[:n_state]), spec), learn)
                 last = i == k - 1  # the record is the call's last step's
-                out = tree_flatten(out)[0]
+                out, out_spec = tree_flatten(out)
+                if out_spec != rec_spec:
+                    raise ValueError(f"{type(self.rule).__name__}.step's record differs with learn={learn}")
                 out = [torch.where(last, r, old) for r, old in zip(out, carry[n_state:], strict=True)]
                 traj = torch.where((rows == i).unsqueeze(-1), new["x"][0], traj)
                 given = {id(t) for t in carry}  # a loop's output may not alias its input
