@@ -65,13 +65,15 @@ from slvsc_torch.learning.si_wang import (
     critic_cycle,
     critic_forward,
     inner_cycles,
+    noise_levels,
+    reading,
     redraw_due,
     settings_of,
+    start_state,
     stepwise_rate,
     through_critic_cycle,
     uniform_weights,
 )
-from slvsc_torch.noise import measure
 from slvsc_torch.plants.base import EulerLagrangePlant
 
 STREAM_REFERENCE = 300  # the reference network's uniform initial weights (slvsc_torch.rng; + 16 k per tensor)
@@ -193,13 +195,6 @@ class GrHDP(LearningRule):
             seed, ids, counter.expand_as(ids), self.init_half_width, rng.STREAM_INIT, self.dtype
         )
 
-    def read(self, x: torch.Tensor, level: dict, seed, ids, counter) -> torch.Tensor:
-        """The networks' input ``x / scale`` of the sensors' reading of ``x`` (``level``: the state's
-        noise levels)."""
-        if level:
-            x = measure(x, level, seed, ids, counter.expand_as(ids))
-        return x / self.divisor.to(x.dtype)
-
     def forward(self, params: dict, z: torch.Tensor):
         """``(v, g, s, h, J, p)``: the three networks at the reading ``z``."""
         v, g = actor_forward(params["actor"], z)
@@ -222,24 +217,9 @@ class GrHDP(LearningRule):
             "reference": uniform_weights(seed, ids, first, self.reference_like(), STREAM_REFERENCE, r),
         }
         x = self.fresh_states(seed, zero, ids)
-        # the noise levels are tensors of the state, as ADHDP's: one compiled graph for every level
-        level = {k: torch.tensor(v, dtype=torch.float64, device=dev) for k, v in self.noise.active.items()}
-        state: dict = {
-            "seed": seed,
-            "hyper": level,
-            "plant": self.plant.parameter_tensors(dev),
-            "ids": ids,
-            "x": x,
-            "step": zero,
-            "failures": torch.zeros(n, dtype=torch.long, device=dev),
-            "trial_steps": torch.zeros(n, dtype=torch.long, device=dev),
-            "diverged": torch.zeros(n, dtype=torch.bool, device=dev),
-            "params": params,
-            "J_prev": self.forward(params, self.read(x, level, seed, ids, zero))[4],
-            "history": torch.zeros(n, self.rule.redraw_history, dtype=torch.long, device=dev),
-            "reinits": first,
-        }
-        return cast(State, state)
+        level = noise_levels(self.noise, dev)
+        J_prev = self.forward(params, reading(x, level, self.divisor, seed, ids, zero))[4]
+        return cast(State, start_state(self, seed, ids, x, params, J_prev, level, self.rule.redraw_history))
 
     # --- the step --------------------------------------------------------------------------------
     def step(self, state: State, learn: bool = True) -> tuple[State, dict[str, torch.Tensor]]:
@@ -259,7 +239,7 @@ class GrHDP(LearningRule):
         t = closed_loop_step(plant, act, x, self.limits, NoiseDraw(level, seed, ids, step.expand_as(ids)))
         failed = t.failed
         x_next = where_rows(t.x_next.isfinite().all(-1), t.x_next, x)
-        z = self.read(x_next, level, seed, ids, step + 1)
+        z = reading(x_next, level, self.divisor, seed, ids, step + 1)
         v, g, s, h, J, p = self.forward(params, z)
         r = torch.where(failed, st.failure_reinforcement, 0.0).to(J.dtype)
         J_prev = s_["J_prev"]
@@ -296,7 +276,9 @@ class GrHDP(LearningRule):
             new["J_prev"] = J
         else:
             new["x"] = where_rows(failed, self.fresh_states(seed, next_step, ids), x_next)
-            J_start = self.forward(new["params"], self.read(new["x"], level, seed, ids, next_step))[4]
+            J_start = self.forward(
+                new["params"], reading(new["x"], level, self.divisor, seed, ids, next_step)
+            )[4]
             new["J_prev"] = torch.where(failed, J_start, J)
         return cast(State, new), {
             "x": x_next, "s": s, "U": -r, "u": t.u, "failed": failed, "J": J, "e_c": e_c0, "e_a": J.clone(),

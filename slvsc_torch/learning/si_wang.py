@@ -275,6 +275,42 @@ def rescale_past(params: dict, threshold: float | torch.Tensor) -> dict:
     return out
 
 
+def reading(x: torch.Tensor, level: dict, divisor: torch.Tensor, seed, ids, counter) -> torch.Tensor:
+    """The networks' input ``x / scale`` of the sensors' reading of ``x`` (``level``: the state's noise
+    levels, ``divisor`` the inputs' scale)."""
+    if level:
+        x = measure(x, level, seed, ids, counter.expand_as(ids))
+    return x / divisor.to(x.dtype)
+
+
+def noise_levels(noise, device) -> dict:
+    """The noise levels switched on, as float64 tensors of the state (as ``ADHDP``'s): one compiled
+    graph serves every level."""
+    return {k: torch.tensor(v, dtype=torch.float64, device=device) for k, v in noise.active.items()}
+
+
+def start_state(rule, seed, ids, x, params: dict, J_prev: torch.Tensor, level: dict, history: int) -> dict:
+    """The state a rule of their protocol (``SiWang``, ``GrHDP``) starts from: learners ``ids`` at
+    ``x`` with ``params``, no step, failure or redraw yet, ``history`` trial lengths of zero."""
+    n, dev = len(ids), ids.device
+    zero = torch.zeros((), dtype=torch.long, device=dev)
+    return {
+        "seed": seed,
+        "hyper": level,
+        "plant": rule.plant.parameter_tensors(dev),
+        "ids": ids,
+        "x": x,
+        "step": zero,
+        "failures": torch.zeros(n, dtype=torch.long, device=dev),
+        "trial_steps": torch.zeros(n, dtype=torch.long, device=dev),
+        "diverged": torch.zeros(n, dtype=torch.bool, device=dev),
+        "params": params,
+        "J_prev": J_prev,
+        "history": torch.zeros(n, history, dtype=torch.long, device=dev),
+        "reinits": torch.zeros(n, dtype=torch.long, device=dev),
+    }
+
+
 class RedrawRule(Protocol):
     """The redraw rule's settings (``SiWangSettings``'s, ``GrHDPSettings``'s)."""
 
@@ -333,13 +369,6 @@ class SiWang(LearningRule):
         ``draws``-th draw (``uniform_weights``)."""
         return uniform_weights(seed, ids, draws, like, stream, self.rule.init_range)
 
-    def read(self, x: torch.Tensor, level: dict, seed, ids, counter) -> torch.Tensor:
-        """The networks' input ``x / scale`` of the sensors' reading of ``x`` (``level``: the state's
-        noise levels)."""
-        if level:
-            x = measure(x, level, seed, ids, counter.expand_as(ids))
-        return x / self.divisor.to(x.dtype)
-
     def init_state(self) -> State:
         n = self.controller.n_learners
         dev = self.device
@@ -353,28 +382,13 @@ class SiWang(LearningRule):
             "actor": self.draw(seed, ids, draws, like["actor"], STREAM_ACTOR),
         }
         x = self.start.expand(n, -1).clone()
-        # the noise levels are tensors of the state, as ADHDP's: one compiled graph for every level
-        level = {k: torch.tensor(v, dtype=torch.float64, device=dev) for k, v in self.noise.active.items()}
-        state: dict = {
-            "seed": seed,
-            "hyper": level,
-            "plant": self.plant.parameter_tensors(dev),
-            "ids": ids,
-            "x": x,
-            "step": zero,
-            "failures": torch.zeros(n, dtype=torch.long, device=dev),
-            "trial_steps": torch.zeros(n, dtype=torch.long, device=dev),
-            "diverged": torch.zeros(n, dtype=torch.bool, device=dev),
-            "params": params,
-            "J_prev": self.start_J(params, x, level, seed, ids, zero),
-            "history": torch.zeros(n, self.rule.redraw_history, dtype=torch.long, device=dev),
-            "reinits": draws,
-        }
-        return cast(State, state)
+        level = noise_levels(self.noise, dev)
+        J_prev = self.start_J(params, x, level, seed, ids, zero)
+        return cast(State, start_state(self, seed, ids, x, params, J_prev, level, self.rule.redraw_history))
 
     def start_J(self, params, x, level, seed, ids, counter) -> torch.Tensor:
         """``J`` at a trial's start (the code's ``Jprev = J`` before the trial's first step)."""
-        z = self.read(x, level, seed, ids, counter)
+        z = reading(x, level, self.divisor, seed, ids, counter)
         v, _ = actor_forward(params["actor"], z)
         return critic_forward(params["critic"], z, v)[0]
 
@@ -395,7 +409,7 @@ class SiWang(LearningRule):
         t = closed_loop_step(plant, act, x, self.limits, NoiseDraw(level, seed, ids, step.expand_as(ids)))
         failed = t.failed
         x_next = where_rows(t.x_next.isfinite().all(-1), t.x_next, x)
-        z = self.read(x_next, level, seed, ids, step + 1)
+        z = reading(x_next, level, self.divisor, seed, ids, step + 1)
         v, g = actor_forward(pa, z)
         J, p = critic_forward(pc, z, v)
         r = torch.where(failed, st.failure_reinforcement, 0.0).to(J.dtype)
