@@ -329,36 +329,3 @@ def test_the_rule_refuses_models_that_are_not_its_networks():
         make_rule(1, "actor=mlp")
     with pytest.raises(ConfigError, match="scale"):
         make_rule(1, "critic.model.scale=[1.0,1.0,1.0,1.0,1.0]")
-
-
-def test_train_runs_the_rule_on_their_protocol(tmp_path):
-    import json
-
-    from slvsc_torch.runner import train
-
-    cfg = compose(["rule=grhdp", "learners=4", "protocol.balance_steps=50", "protocol.max_trials=3",
-                   "compile=never", "log.tensorboard=false", "log.progress=false"])  # fmt: skip
-    metrics = train(cfg, tmp_path)
-    saved = json.loads((tmp_path / "metrics.json").read_text())
-    assert saved["protocol"] == "trials" and saved["n_learners"] == 4 and saved["balance_steps"] == 50
-    assert 0.0 <= metrics["success_rate"] <= 1.0 and metrics["unfinished"] == 0
-
-
-@pytest.mark.slow  # compiles its own graph (a minute or two on 2 cores)
-def test_the_compiled_step_is_the_eager_step():
-    """The inner cycles are ``while_loop``s when compiled: 200 steps of 8 learners give the eager
-    step's failures and trial lengths, and its weights to round-off."""
-    cfg = compose(["rule=grhdp", "learners=8", "seed=3"])
-    plant = build_plant(cfg)
-    eager, compiled = (
-        build_trainer(cfg, plant, build_controller(cfg, plant), compile=c) for c in (False, True)
-    )
-    for t in (eager, compiled):
-        for _ in range(4):
-            t.learn_steps(50)
-    assert int(eager.state["failures"].sum()) > 0
-    for key in ("failures", "trial_steps"):
-        assert torch.equal(compiled.state[key], eager.state[key]), key
-    for kind, params in eager.state["params"].items():
-        for name, w in params.items():
-            torch.testing.assert_close(compiled.state["params"][kind][name], w, rtol=1e-9, atol=1e-10)

@@ -262,12 +262,13 @@ def test_every_rule_setting_is_range_checked_at_compose_with_one_line_naming_it(
     assert field in str(info.value) and "\n" not in str(info.value)
 
 
-def test_train_runs_the_rule_on_their_protocol(tmp_path):
+@pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])  # GrHDP shares this protocol
+def test_train_runs_the_rule_on_their_protocol(tmp_path, rule_name):
     import json
 
     from slvsc_torch.runner import train
 
-    cfg = compose(["rule=si_wang", "learners=4", "protocol.balance_steps=50", "protocol.max_trials=3",
+    cfg = compose([f"rule={rule_name}", "learners=4", "protocol.balance_steps=50", "protocol.max_trials=3",
                    "compile=never", "log.tensorboard=false", "log.progress=false"])  # fmt: skip
     metrics = train(cfg, tmp_path)
     saved = json.loads((tmp_path / "metrics.json").read_text())
@@ -276,12 +277,13 @@ def test_train_runs_the_rule_on_their_protocol(tmp_path):
 
 
 @pytest.mark.slow  # compiles its own graph (a minute or two on 2 cores)
-def test_the_compiled_step_is_the_eager_step():
+@pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])  # GrHDP shares inner_cycles
+def test_the_compiled_step_is_the_eager_step(rule_name):
     """The inner cycles are ``while_loop``s when compiled: 200 steps of 8 learners give the eager
     step's failures, redraws and trial lengths, and its weights to round-off."""
     from slvsc_torch.build import build_trainer
 
-    cfg = compose(["rule=si_wang", "learners=8", "seed=3"])
+    cfg = compose([f"rule={rule_name}", "learners=8", "seed=3"])
     plant = build_plant(cfg)
     eager, compiled = (
         build_trainer(cfg, plant, build_controller(cfg, plant), compile=c) for c in (False, True)
