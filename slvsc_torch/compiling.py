@@ -89,18 +89,21 @@ def private_copy(fn: Callable) -> types.FunctionType:
     return types.FunctionType(code, fn.__globals__, code.co_name, fn.__defaults__, fn.__closure__)
 
 
+_CACHE_DIR_UTILS = "_slvsc_torch_cache_dir_utils"  # torch's cache_dir_utils, read from its file
+
+
 def inductor_cache_dir() -> Path:
     """Inductor's cache folder, by torch's own ``cache_dir()``: its module is read from its file, so
     that a warm run, which loads its saved steps and compiles nothing, does not import the
     ``torch._inductor`` package (about 1.2 s, dynamo with it; docs/speed.md)."""
-    name = "torch._inductor.runtime.cache_dir_utils"
-    module = sys.modules.get(name)
-    if module is None:
+    module = sys.modules.get("torch._inductor.runtime.cache_dir_utils") or sys.modules.get(_CACHE_DIR_UTILS)
+    if module is None:  # read once a process, then found under its own name
         path = Path(torch.__file__).parent / "_inductor" / "runtime" / "cache_dir_utils.py"
-        spec = importlib.util.spec_from_file_location("_slvsc_cache_dir_utils", path)
+        spec = importlib.util.spec_from_file_location(_CACHE_DIR_UTILS, path)
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
+        sys.modules[_CACHE_DIR_UTILS] = module
     return Path(module.cache_dir())
 
 
