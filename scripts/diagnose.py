@@ -1,7 +1,7 @@
 """Why learners fail: fixed sliding-mode laws through the protocol, and the learned cart-loop sign.
 
 python scripts/diagnose.py fixed [--a A,A,...] [OVERRIDE ...]  # u = F sign(s1 + a s2) for several a
-python scripts/diagnose.py checkpoint PATH       # surface action models: success by sign of w2/w1
+python scripts/diagnose.py checkpoint PATH [--edges E,E,...]  # surface action models: success by w2/w1
 python scripts/diagnose.py learning [OVERRIDE ...]  # what the failing learners saw while learning
                                                   # (Hydra overrides, as train.py's: critic=mlp seed=3)
 python scripts/diagnose.py long --seconds 3000 noise.actuator_uniform=0.1  # learning that never stops
@@ -56,7 +56,12 @@ def fixed(a_values: list[float], overrides: list[str]) -> None:
         print(f"| {a:g} | {r.success.float().mean():.3f} | {r.failed.float().mean():.3f} |", flush=True)
 
 
-def from_checkpoint(path: str) -> None:
+EDGES = (0.0, 0.005, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6)  # the cart-pole's learned a spread over these
+
+
+def from_checkpoint(path: str, edges: list[float]) -> None:
+    """Success by the learned switching law's ``a`` (``u = F sign(s1 + a s2)``, as ``fixed``), binned
+    at ``edges`` (increasing, from 0), and by the cart-loop sign."""
     data = load_checkpoint(path)
     cfg = validate(data["config"])
     if not _surface(cfg):
@@ -75,7 +80,7 @@ def from_checkpoint(path: str) -> None:
         print(f"| {name} | {int(mask.sum())} | {_rate(r.success, mask)} |")
     # u = F sign(w1 s1/delta1 + w2 s2/delta2) is the fixed law of `fixed` with a = (w2/w1) delta1/delta2
     scale = float(cfg.surface.delta[0] / cfg.surface.delta[1])
-    edges = [0.0, 0.005, 0.05, 0.1, 0.2, 0.3, 0.4, 0.6, float("inf")]
+    edges = [*edges, float("inf")]
     print("\n| learned a = (w2/w1) delta1/delta2 (w1 > 0) | learners | success |\n|---|---|---|")
     a = ratio * scale
     rows = [("w1 <= 0", W[:, 0] <= 0), ("a < 0", (W[:, 0] > 0) & (a < 0))]
@@ -204,6 +209,7 @@ def main(argv=None) -> int:
     f.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. eval.episode_s=12000)")
     c = sub.add_parser("checkpoint")
     c.add_argument("path")
+    c.add_argument("--edges", type=_floats, default=list(EDGES), help="bins of a, comma-separated")
     e = sub.add_parser("learning")
     e.add_argument("overrides", nargs="*", help="Hydra overrides (e.g. seed=100 critic=mlp)")
     g = sub.add_parser("long")
@@ -216,7 +222,10 @@ def main(argv=None) -> int:
         if args.what == "fixed":
             fixed(args.a, args.overrides)
         elif args.what == "checkpoint":
-            from_checkpoint(args.path)
+            e = args.edges
+            if e[0] < 0 or any(b <= a for a, b in zip(e, e[1:], strict=False)):
+                raise ConfigError(f"--edges {args.edges} is not allowed; give increasing numbers from 0")
+            from_checkpoint(args.path, args.edges)
         elif args.what == "long":
             long_run(args.seconds, args.window, args.overrides)
         else:
