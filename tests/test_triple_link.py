@@ -44,9 +44,13 @@ def lagrangian_accelerations(p: TripleLinkCartPole, q, qd, force):
         V = p.g * (masses * centres(q)[:, 1]).sum()
         return T - V
 
-    def rayleigh(qd):  # viscous cart friction and the three joints' relative rates
+    def rayleigh(qd):  # cart friction and the three joints' relative rates, viscous and Coulomb
         rel = torch.stack((qd[1], qd[2] - qd[1], qd[3] - qd[2]))
-        return 0.5 * p.cart_friction * qd[0] ** 2 + 0.5 * p.joint_friction * (rel**2).sum()
+        viscous = 0.5 * p.cart_friction * qd[0] ** 2 + 0.5 * p.joint_friction * (rel**2).sum()
+        eps = p.coulomb_eps  # c eps log cosh(v / eps) has the gradient c tanh(v / eps)
+        coulomb = eps * (p.cart_coulomb * torch.log(torch.cosh(qd[0] / eps))
+                         + p.joint_coulomb * torch.log(torch.cosh(rel / eps)).sum())  # fmt: skip
+        return viscous + coulomb
 
     dL_dq = torch.func.grad(lagrangian, argnums=0)(q, qd)
     p_of = torch.func.grad(lagrangian, argnums=1)  # the momenta dL/dq'
@@ -62,9 +66,13 @@ def random_states(n, seed, angle=1.0, rate=3.0):
     return scale * (2 * torch.rand(n, 8, generator=g, dtype=F64) - 1)
 
 
-@pytest.mark.parametrize("friction", [True, False], ids=["friction", "frictionless"])
+COULOMB = {"cart_coulomb": 0.07, "joint_coulomb": 0.003}  # He, Ni and Fu's Eq. 33
+FRICTIONS = {"viscous": {}, "coulomb": COULOMB, "frictionless": {"cart_friction": 0.0, "joint_friction": 0.0}}
+
+
+@pytest.mark.parametrize("friction", sorted(FRICTIONS))
 def test_the_accelerations_are_those_of_the_lagrangian_of_the_link_geometry(friction):
-    p = TripleLinkCartPole() if friction else TripleLinkCartPole(cart_friction=0.0, joint_friction=0.0)
+    p = TripleLinkCartPole(**FRICTIONS[friction])
     x = random_states(10, 0)
     F = torch.linspace(-700.0, 700.0, 10, dtype=F64).unsqueeze(-1)
     ours = p.dynamics(x, F)[:, 4:]
@@ -78,6 +86,21 @@ def test_c_times_q_dot_is_the_closed_form_velocity_forces():
     q, qd = x[:, :4], x[:, 4:]
     by_matrix = (p.coriolis_matrix(q, qd) @ qd.unsqueeze(-1)).squeeze(-1)
     torch.testing.assert_close(p.velocity_forces(q, qd), by_matrix, rtol=1e-12, atol=1e-12)
+
+
+def test_coulomb_friction_never_adds_energy_and_takes_some():
+    """Released without input, Coulomb friction alone (the viscous terms off) only dissipates: the
+    energy falls at every step (up to RK4's round-off at 1.25 ms) and by a visible amount in 1 s."""
+    p = TripleLinkCartPole(cart_friction=0.0, joint_friction=0.0, **COULOMB, substeps=4)
+    x = random_states(16, 2, angle=0.3, rate=2.0)
+    zero = torch.zeros(16, 1, dtype=F64)
+    e = [p.energy(x)]
+    for _ in range(200):  # 1 s
+        x = p.step(x, zero)
+        e.append(p.energy(x))
+    e = torch.stack(e)
+    assert (e[1:] - e[:-1]).max() < 1e-9
+    assert ((e[0] - e[-1]) / e[0].abs()).min() > 1e-3
 
 
 def test_the_upright_equilibrium_is_held_at_rest_with_zero_force():

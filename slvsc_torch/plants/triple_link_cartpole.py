@@ -35,7 +35,18 @@ couple each link to the cart), ``J1 = I1 + m1 l1^2 + (m2 + m3) L1^2``, ``J2 = I2
 (``C`` without friction is the Christoffel form, so ``D' - 2C`` is skew-symmetric). The joint friction
 acts on the relative rates ``theta1'`` (cart to link 1), ``theta2' - theta1'`` and
 ``theta3' - theta2'``; in absolute angles it adds ``b [[2, -1, 0], [-1, 2, -1], [0, -1, 1]]`` to the
-angle block of ``C``. ``cart_friction=0, joint_friction=0`` switch the friction off.
+angle block of ``C``. ``cart_friction=0, joint_friction=0`` switch the viscous friction off.
+
+Coulomb friction (He, Ni and Fu's Eq. 33: 0.07 on the cart, 0.003 at each joint, besides the viscous
+terms; ``conf/published/*_triple_link_cartpole.yaml`` sets them, the class's default is 0) adds
+``cart_coulomb sgn(y')`` to the cart's row and ``joint_coulomb sgn(r_i)`` at each joint's relative rate
+``r_i``, distributed over the angles as the viscous joint terms are. The sign is smoothed,
+``sgn(v) ~ tanh(v / coulomb_eps)`` (``coulomb_eps`` 0.05, m/s on the cart and rad/s at the joints): an
+exact sign makes the vector field jump at every reversal, where RK4 loses its order and the step its
+derivative; 0.05 keeps the stiffest mode the joints' slope ``joint_coulomb / coulomb_eps`` gives the
+light top link within RK4's stable range at 5 ms (``tau |lambda| = 1.5`` of the linearization against
+RK4's 2.8; 0.02 gives 3.8). It is not linear in ``q'``, so it enters
+``velocity_forces`` only; ``coriolis_matrix`` holds the Christoffel and viscous terms.
 
 Input: the force on the cart in newtons, ``a = (F,)``; the motor gives 24.7125 N per volt within
 +/-30 V, so ``input_limits = (741.375,)`` N. The force, not the voltage, is the input so that ``B``
@@ -64,7 +75,9 @@ class TripleLinkCartPole(EulerLagrangePlant):
             enter the dynamics: nothing sits above link 3). l1, l2, l3: distance of each link's centre
             of gravity from its lower joint, m. I1, I2, I3: inertias about the centres of gravity,
             kg m^2. g: gravity, m/s^2. cart_friction: viscous cart-on-track friction ``Cc``, N s/m.
-            joint_friction: viscous friction ``b`` of each joint, N m s.
+            joint_friction: viscous friction ``b`` of each joint, N m s. cart_coulomb: Coulomb
+            friction of the cart on its track, N. joint_coulomb: Coulomb friction of each joint, N m.
+            coulomb_eps: the rate at which the smoothed sign ``tanh(v / coulomb_eps)`` reaches 0.76.
         tau, integrator, substeps, input_limits, failure_limits, init_half_width, target_band: as
             ``EulerLagrangePlant``.
     """
@@ -101,18 +114,23 @@ class TripleLinkCartPole(EulerLagrangePlant):
         g: float = 9.8,
         cart_friction: float = 5.5,
         joint_friction: float = 0.00026875,
+        cart_coulomb: float = 0.0,
+        joint_coulomb: float = 0.0,
+        coulomb_eps: float = 0.05,
         tau: float = 0.005,
         integrator: str = "rk4",
         substeps: int = 1,
         **spec,
     ) -> None:
         super().__init__(tau=tau, integrator=integrator, substeps=substeps, **spec)
-        positive = {"M": M, "m1": m1, "m2": m2, "m3": m3, "L1": L1, "L2": L2, "L3": L3, "l1": l1,
-                    "l2": l2, "l3": l3, "I1": I1, "I2": I2, "I3": I3, "g": g}  # fmt: skip
+        positive = {"M": M, "m1": m1, "m2": m2, "m3": m3, "L1": L1, "L2": L2, "L3": L3, "l1": l1, "l2": l2,
+                    "l3": l3, "I1": I1, "I2": I2, "I3": I3, "g": g, "coulomb_eps": coulomb_eps}  # fmt: skip
         for name, value in positive.items():
             if not value > 0:
                 raise ValueError(f"{name}={value!r} is not allowed; it must be > 0")
-        for name, value in (("cart_friction", cart_friction), ("joint_friction", joint_friction)):
+        frictions = {"cart_friction": cart_friction, "joint_friction": joint_friction,
+                     "cart_coulomb": cart_coulomb, "joint_coulomb": joint_coulomb}  # fmt: skip
+        for name, value in frictions.items():
             if not value >= 0:
                 raise ValueError(f"{name}={value!r} is not allowed; it must be >= 0")
         self.M, self.m1, self.m2, self.m3 = float(M), float(m1), float(m2), float(m3)
@@ -120,6 +138,8 @@ class TripleLinkCartPole(EulerLagrangePlant):
         self.l1, self.l2, self.l3 = float(l1), float(l2), float(l3)
         self.I1, self.I2, self.I3, self.g = float(I1), float(I2), float(I3), float(g)
         self.cart_friction, self.joint_friction = float(cart_friction), float(joint_friction)
+        self.cart_coulomb, self.joint_coulomb = float(cart_coulomb), float(joint_coulomb)
+        self.coulomb_eps = float(coulomb_eps)
         self.derive()
         self.check_spec()
 
@@ -166,18 +186,22 @@ class TripleLinkCartPole(EulerLagrangePlant):
         ])  # fmt: skip
 
     def velocity_forces(self, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
-        """``C(q, q') q'`` in closed form: centripetal terms plus the viscous friction."""
+        """``C(q, q') q'`` in closed form, centripetal terms plus the viscous friction, and the smoothed
+        Coulomb friction (not a ``C q'`` term)."""
         t1, t2, t3, t12, t13, t23 = self._angles(q)
         yd, w1, w2, w3 = qd[..., 0], qd[..., 1], qd[..., 2], qd[..., 3]
         h1, h2, h3 = self.h
         s12, s13, s23 = self.a12 * torch.sin(t12), self.a13 * torch.sin(t13), self.a23 * torch.sin(t23)
         b = self.joint_friction
         r1, r2, r3 = w1, w2 - w1, w3 - w2  # the joints' relative rates
-        cart = self.cart_friction * yd - (h1 * torch.sin(t1) * w1**2 + h2 * torch.sin(t2) * w2**2
-                                          + h3 * torch.sin(t3) * w3**2)  # fmt: skip
-        link1 = s12 * w2**2 + s13 * w3**2 + b * (r1 - r2)
-        link2 = -s12 * w1**2 + s23 * w3**2 + b * (r2 - r3)
-        link3 = -s13 * w1**2 - s23 * w2**2 + b * r3
+        eps, fc = self.coulomb_eps, self.joint_coulomb
+        # each joint's friction torque, viscous and Coulomb (Eq. 33), at its relative rate
+        f1, f2, f3 = (b * r + fc * torch.tanh(r / eps) for r in (r1, r2, r3))
+        centripetal = h1 * torch.sin(t1) * w1**2 + h2 * torch.sin(t2) * w2**2 + h3 * torch.sin(t3) * w3**2
+        cart = self.cart_friction * yd + self.cart_coulomb * torch.tanh(yd / eps) - centripetal
+        link1 = s12 * w2**2 + s13 * w3**2 + f1 - f2
+        link2 = -s12 * w1**2 + s23 * w3**2 + f2 - f3
+        link3 = -s13 * w1**2 - s23 * w2**2 + f3
         return torch.stack((cart, link1, link2, link3), dim=-1)
 
     def potential_forces(self, q: torch.Tensor) -> torch.Tensor:
