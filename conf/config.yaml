@@ -13,6 +13,9 @@ defaults:
   - actor: surface
   - protocol: frozen
   - rule: adhdp  # after the groups a rule's yaml may override (rule=si_wang)
+  # a published rule's setup on a plant (conf/published/RULE_PLANT.yaml, where a paper gives one):
+  # rule=si_wang plant=triple_link_cartpole composes conf/published/si_wang_triple_link_cartpole.yaml
+  - optional published: ${rule}_${plant}
   - _self_
 
 hydra:

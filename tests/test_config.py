@@ -256,17 +256,29 @@ GROUPS_DIRS = sorted(d.name for d in CONF_DIR.iterdir() if d.is_dir() and d.name
 def test_every_group_yaml_lists_only_what_differs_from_the_schema(group):
     """A schema field appears in a group's yaml only at a value other than its default; a ``_target_``
     entry (a plant, model, rule or baseline) lists only arguments its class takes, which the yaml
-    holds so that the command line can override them without a ``+``. An experiment pins a published
-    setting whole, so that a later change of a default does not move it; a protocol option names
-    itself (``protocol.name``) even where it is the default."""
+    holds so that the command line can override them without a ``+``. An experiment, and a rule's
+    published setup on a plant (``published/RULE_PLANT.yaml``), pins a published setting whole, so that
+    a later change of a default does not move it; a protocol option names itself (``protocol.name``)
+    even where it is the default."""
     import inspect
 
     from slvsc_torch.config import target_class
+    from slvsc_torch.plants import CartPole
 
     defaults = dict(_flat(to_dict(Config())))
     for option in sorted((CONF_DIR / group).glob("*.yaml")):
         text = option.read_text()
         data = OmegaConf.to_container(OmegaConf.load(option))
+        chooser = OmegaConf.load(option)  # the yaml whose defaults list selects the models
+        plant_class = CartPole  # a rule's own plant setup is the cart-pole's
+        if group == "published":  # RULE_PLANT.yaml: the rule's models, the plant's arguments
+            rules = [r.stem for r in (CONF_DIR / "rule").glob("*.yaml")]
+            rule = next(r for r in rules if option.stem.startswith(f"{r}_"))
+            plant = OmegaConf.to_container(
+                OmegaConf.load(CONF_DIR / "plant" / f"{option.stem.removeprefix(f'{rule}_')}.yaml")
+            )
+            chooser = OmegaConf.load(CONF_DIR / "rule" / f"{rule}.yaml")
+            plant_class = target_class("plant", plant.get("plant", plant))  # a _global_ yaml or not
         data.pop("defaults", None)
         if "@package _global_" not in text:
             data = {group: data}
@@ -281,17 +293,15 @@ def test_every_group_yaml_lists_only_what_differs_from_the_schema(group):
                 takes = set(inspect.signature(cls).parameters) | set(getattr(cls, "SPEC_ARGS", ()))
                 assert set(value) - {"_target_"} <= takes, (option.name, key)
             elif key.startswith("plant.") and "@package _global_" in text:  # a rule's own plant setup
-                from slvsc_torch.plants import CartPole
-
-                takes = set(inspect.signature(CartPole).parameters) | set(CartPole.SPEC_ARGS)
+                takes = set(inspect.signature(plant_class).parameters) | set(plant_class.SPEC_ARGS)
                 assert key.removeprefix("plant.") in takes, (option.name, key)
             elif key.startswith(("critic.model.", "actor.model.")) and "@package _global_" in text:
                 # a rule's own model setup: an argument of the model its defaults list selects
                 head = key.split(".")[0]
-                chosen = next(d[f"override /{head}"] for d in OmegaConf.load(option)["defaults"]
+                chosen = next(d[f"override /{head}"] for d in chooser["defaults"]
                               if f"override /{head}" in d)  # fmt: skip
                 entry = OmegaConf.to_container(OmegaConf.load(CONF_DIR / head / f"{chosen}.yaml"))["model"]
                 cls = target_class(f"{head}.model", entry)
                 assert key.rpartition(".")[2] in inspect.signature(cls).parameters, (option.name, key)
-            elif group != "experiment" and key != "protocol.name":
+            elif group not in ("experiment", "published") and key != "protocol.name":
                 assert key in defaults and value != defaults[key], (option.name, key, value)

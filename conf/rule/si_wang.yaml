@@ -2,11 +2,9 @@
 # Si and Wang's (2001) direct HDP as the Si lab's MATLAB cart-pole code runs it
 # (slvsc_torch/learning/si_wang.py), on their protocol: `python scripts/train.py rule=si_wang`.
 # It selects their networks (critic 5-6-1, action 4-6-1: conf/critic/si_wang.yaml,
-# conf/actor/si_wang.yaml) and the trials protocol, and sets the plant as their code has it: the
-# Barto cart-pole with their friction (conf/plant/cartpole.yaml's), +/-10 N, every trial from the zero state, integrated by RK4
-# at 0.02 s (a stand-in for their ode45). Their code's trial succeeds after 5999 steps (its `while
-# lfts < Tit`, Tit = 6000), within 1000 trials, with no cap on plant time. rule.* are the rule's
-# own settings (SiWangSettings), at the code's values.
+# conf/actor/si_wang.yaml) and the trials protocol; their setup on each plant is
+# conf/published/si_wang_PLANT.yaml (the cart-pole's: their code's; the triple link's: He, Ni and
+# Fu's). rule.* are the rule's own settings (SiWangSettings), at the code's values.
 defaults:
   - override /critic: si_wang
   - override /actor: si_wang
@@ -30,11 +28,7 @@ rule:
   redraw_history: 6
   redraw_diff: 5
   redraw_count: 5
-plant:
-  integrator: rk4
-  init_half_width: [0.0, 0.0, 0.0, 0.0]
-protocol:
-  balance_steps: 5999  # max_trials 1000 and max_s null (no cap on plant time): the schema's
+  output: sign  # the force F sign(v), their code's (continuous: F v)
 dtype: float64  # their MATLAB code runs in double; a float32 rounding can flip a sign(v)
 # up to 152 gradient steps per sampling step: compiled, the cycles are while_loops in one graph (a
 # minute or two to compile), about 20 times the eager step's speed

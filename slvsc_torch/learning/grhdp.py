@@ -8,13 +8,15 @@ reading ``z = x / scale``:
 
 - reference: ``s = bsig(w_r2 . bsig(W_r1 [z, v]))`` in (-1, 1), the internal reinforcement signal;
 - critic: ``J = w_c2 . bsig(W_c1 [z, s, v])``;
-- action: ``v = bsig(w_a2 . bsig(W_a1 z))``; the plant gets ``F sign(v)`` (``v >= 0``: ``+F``).
+- action: ``v = bsig(w_a2 . bsig(W_a1 z))``; the plant gets ``F sign(v)`` (``v >= 0``: ``+F``), or the
+  continuous ``F v`` with ``rule.output=continuous`` (their triple link's voltage: ``applied_force``).
 
 He, Ni and Fu give no network sizes for the cart-pole: here 6 hidden units in each (Si and Wang's
 cart-pole networks have 6), so reference 5-6-1, critic 6-6-1, action 4-6-1, on Si and Wang's input
 scaling (``conf/rule/grhdp.yaml``). One sampling step of one learner:
 
-1. the plant gets ``F sign(v)`` for the action network's ``v`` at the present reading, and steps ``tau``;
+1. the plant gets ``F sign(v)`` (or ``F v``) for the action network's ``v`` at the present reading, and
+   steps ``tau``;
 2. at the new reading: ``v``, ``s`` and ``J`` as above; ``r = -1`` past a failure limit, else 0;
 3. the step size ``l`` of the ``k``-th step of the trial, for all three networks: 0.3, minus 0.05 every
    5 steps, 0.001 once below 0.01 (``stepwise_rate``: 0.3 falling by 0.05 every 5 steps to 0.001, in
@@ -50,7 +52,6 @@ from typing import Any, ClassVar, cast
 
 import torch
 
-from slvsc_torch import rng
 from slvsc_torch.closed_loop import NoiseDraw, closed_loop_step, where_rows
 from slvsc_torch.control.actor import SiWangActor
 from slvsc_torch.control.controller import SelfLearningController
@@ -60,10 +61,12 @@ from slvsc_torch.learning.rule import LearningRule, State
 from slvsc_torch.learning.si_wang import (
     actor_cycle,
     actor_forward,
+    applied_force,
     backward_bellman_error,
     check_ranges,
     critic_cycle,
     critic_forward,
+    fresh_starts,
     inner_cycles,
     noise_levels,
     reading,
@@ -106,6 +109,7 @@ class GrHDPSettings:
     redraw_count: int = 0
     redraw_history: int = 6
     redraw_diff: int = 5
+    output: str = "sign"  # the force: F sign(v) or F v ("continuous", their triple link; applied_force)
 
     def check(self) -> None:
         """One range rule per field, each a ``ConfigError`` line naming ``rule.<field>``; the bounds of
@@ -180,7 +184,7 @@ class GrHDP(LearningRule):
         self.divisor = cast(torch.Tensor, actor.divisor)
         self.init_half_width = [float(w) for w in plant.init_half_width]
 
-    # --- weights and starts ----------------------------------------------------------------------
+    # --- weights --------------------------------------------------------------------------------
     def reference_like(self) -> dict:
         """The reference network's weights' shapes: ``W1`` ``(N, hidden, state_dim + 1)``, ``w2``
         ``(N, 1, hidden)``."""
@@ -188,12 +192,6 @@ class GrHDP(LearningRule):
         d = 2 * self.plant.n_coords + 1
         z = torch.zeros((), dtype=self.dtype, device=self.device)
         return {"W1": z.expand(n, h, d), "w2": z.expand(n, 1, h)}
-
-    def fresh_states(self, seed, counter, ids) -> torch.Tensor:
-        """Starts and restarts uniform in ``plant.init_half_width``, drawn for (learner, counter)."""
-        return rng.random_states(
-            seed, ids, counter.expand_as(ids), self.init_half_width, rng.STREAM_INIT, self.dtype
-        )
 
     def forward(self, params: dict, z: torch.Tensor):
         """``(v, g, s, h, J, p)``: the three networks at the reading ``z``."""
@@ -216,7 +214,7 @@ class GrHDP(LearningRule):
             "actor": uniform_weights(seed, ids, first, like["actor"], STREAM_ACTOR, r),
             "reference": uniform_weights(seed, ids, first, self.reference_like(), STREAM_REFERENCE, r),
         }
-        x = self.fresh_states(seed, zero, ids)
+        x = fresh_starts(self.init_half_width, seed, zero, ids, self.dtype)
         level = noise_levels(self.noise, dev)
         J_prev = self.forward(params, reading(x, level, self.divisor, seed, ids, zero))[4]
         return cast(State, start_state(self, seed, ids, x, params, J_prev, level, self.rule.redraw_history))
@@ -232,8 +230,7 @@ class GrHDP(LearningRule):
         F = self.force
 
         def act(y):
-            v, _ = actor_forward(pa, y / self.divisor.to(y.dtype))
-            return torch.where(v >= 0, F, -F).to(y.dtype)
+            return applied_force(actor_forward(pa, y / self.divisor.to(y.dtype))[0], F, st.output)
 
         plant = self.plant if self.eager else self.plant.with_parameters(s_["plant"])
         t = closed_loop_step(plant, act, x, self.limits, NoiseDraw(level, seed, ids, step.expand_as(ids)))
@@ -275,7 +272,8 @@ class GrHDP(LearningRule):
             new["x"] = x_next
             new["J_prev"] = J
         else:
-            new["x"] = where_rows(failed, self.fresh_states(seed, next_step, ids), x_next)
+            start = fresh_starts(self.init_half_width, seed, next_step, ids, self.dtype)
+            new["x"] = where_rows(failed, start, x_next)
             J_start = self.forward(
                 new["params"], reading(new["x"], level, self.divisor, seed, ids, next_step)
             )[4]

@@ -7,7 +7,7 @@ from the Si lab's code (dated October 2002; its header says it generated the pap
 docs/literature.md and ../shared/ANCHORS.md list what it does). One sampling step of one learner:
 
 1. the plant gets ``F sign(v)`` (``v >= 0``: ``+F``) for the action network's continuous output ``v`` at
-   the present reading, and steps ``tau``;
+   the present reading (``F v`` with ``rule.output=continuous``: ``applied_force``), and steps ``tau``;
 2. at the new reading ``z = x / scale``: ``v = bsig(w_a2 . bsig(W_a1 z))`` and ``J = w_c2 .
    bsig(W_c1 [z, v])`` (``bsig(q) = (1 - e^-q) / (1 + e^-q)``), ``r = -1`` past a failure limit, else 0;
 3. the step size ``l`` of the ``k``-th step of the trial: 0.3, minus 0.05 every 5 steps, set to 0.005
@@ -19,7 +19,8 @@ docs/literature.md and ../shared/ANCHORS.md list what it does). One sampling ste
    recompute ``J`` after it);
 6. action cycles while ``E_a = J^2 / 2 > 0.005`` (at most 101): ``W_a <- W_a - l J dJ/dv dv/dW_a``;
 7. no failure: ``J_prev = J`` and the trial goes on from the new state. A failure: the cycles above
-   have run on the failed state; the trial ends, the plant restarts at the zero state, the step size
+   have run on the failed state; the trial ends, the plant restarts at the zero state (their code; a
+   start uniform in ``plant.init_half_width`` where that is not 0: ``fresh_starts``), the step size
    at 0.3, ``J_prev = J`` of the start, and the redraw rule runs: over the last 6 trial lengths (zeros
    before the first trials, as the code's history starts), if all 5 adjacent differences are at most 5
    steps, both networks are drawn afresh from ``U[-1, 1]`` (the history is kept).
@@ -46,7 +47,7 @@ from slvsc_torch.compiling import loop
 from slvsc_torch.control.actor import SiWangActor
 from slvsc_torch.control.controller import SelfLearningController
 from slvsc_torch.control.critic import SiWangCritic, bipolar_sigmoid
-from slvsc_torch.errors import ConfigError, at_least, at_most, non_negative, positive
+from slvsc_torch.errors import ConfigError, at_least, at_most, non_negative, one_of, positive
 from slvsc_torch.learning.adhdp import DEFAULT_SETTINGS, ADHDPSettings
 from slvsc_torch.learning.rule import LearningRule, State
 from slvsc_torch.noise import measure
@@ -55,6 +56,7 @@ from slvsc_torch.plants.base import EulerLagrangePlant
 T = TypeVar("T")
 STREAM_CRITIC = 500  # uniform initial and redrawn critic weights (slvsc_torch.rng; + 16 k per tensor)
 STREAM_ACTOR = 600  # the action network's
+OUTPUTS = ("sign", "continuous")  # rule.output: the force F sign(v) or F v (applied_force)
 
 
 @dataclass(frozen=True)
@@ -77,6 +79,7 @@ class SiWangSettings:
     redraw_history: int = 6  # trial lengths the redraw rule looks at (lfts_history)
     redraw_diff: int = 5  # adjacent lengths this close (in steps) count as stuck (max_lfts_diff)
     redraw_count: int = 5  # this many stuck pairs redraw both networks (max_stuck_count)
+    output: str = "sign"  # the force: F sign(v) (their code) or F v ("continuous"; applied_force)
 
     def check(self) -> None:
         """One range rule per field, each a ``ConfigError`` line naming ``rule.<field>``. The upper
@@ -95,11 +98,12 @@ class SiWangSettings:
 
 def check_ranges(st: Any, positives: tuple[str, ...], ranges: tuple[tuple[str, int, int], ...]) -> None:
     """The range rules that ``SiWangSettings`` and ``GrHDPSettings`` share, each a ``ConfigError`` line
-    naming ``rule.<field>``: ``alpha`` in (0, 1], ``failure_reinforcement`` within +/-1e6, the fields
-    ``positives`` > 0, the step-size fields within [0, 10] and ``init_range`` at most 100, each integer
-    field of ``ranges`` within its ``(name, low, high)``, and ``redraw_count`` at most the adjacent pairs
-    of ``redraw_history``."""
+    naming ``rule.<field>``: ``output`` one of ``OUTPUTS``, ``alpha`` in (0, 1],
+    ``failure_reinforcement`` within +/-1e6, the fields ``positives`` > 0, the step-size fields within
+    [0, 10] and ``init_range`` at most 100, each integer field of ``ranges`` within its ``(name, low,
+    high)``, and ``redraw_count`` at most the adjacent pairs of ``redraw_history``."""
     p = lambda name: f"rule.{name}"  # noqa: E731
+    one_of(p("output"), st.output, OUTPUTS)
     if not 0.0 < st.alpha <= 1.0:
         raise ConfigError(f"rule.alpha={st.alpha!r} is not allowed; it must satisfy 0 < alpha <= 1")
     if not -1e6 <= st.failure_reinforcement <= 1e6:
@@ -125,8 +129,8 @@ def check_ranges(st: Any, positives: tuple[str, ...], ranges: tuple[tuple[str, i
 
 
 def settings_of(kind: type[T], args: dict[str, Any], rule: str) -> T:
-    """The settings dataclass ``kind`` (numbers only, with a ``check`` method) from the ``rule`` entry's
-    own fields, typed and range-checked: one ``ConfigError`` line naming ``rule.<field>``; ``rule``
+    """The settings dataclass ``kind`` (numbers and strings, with a ``check`` method) from the ``rule``
+    entry's own fields, typed and range-checked: one ``ConfigError`` line naming ``rule.<field>``; ``rule``
     names the rule in the line for an unknown field (``rule=si_wang takes: ...``)."""
     known = {f.name for f in dataclasses.fields(kind)}  # type: ignore[arg-type]  # a dataclass
     for k in args:
@@ -135,11 +139,12 @@ def settings_of(kind: type[T], args: dict[str, Any], rule: str) -> T:
     values: dict[str, Any] = {}
     for f in dataclasses.fields(kind):  # type: ignore[arg-type]
         if f.name in args:
-            v, number = args[f.name], type(f.default)
-            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
-            if not ok or (number is int and not isinstance(v, int)):
-                raise ConfigError(f"rule.{f.name}={v!r} is not allowed; it must be {number.__name__}")
-            values[f.name] = float(v) if number is float else v
+            v, kind_of = args[f.name], type(f.default)
+            number = isinstance(v, (int, float)) and not isinstance(v, bool)
+            ok = isinstance(v, str) if kind_of is str else number
+            if not ok or (kind_of is int and not isinstance(v, int)):
+                raise ConfigError(f"rule.{f.name}={v!r} is not allowed; it must be {kind_of.__name__}")
+            values[f.name] = float(v) if kind_of is float else v
     settings = kind(**values)
     settings.check()  # type: ignore[attr-defined]  # each settings class has one
     return settings
@@ -179,6 +184,15 @@ def stepwise_rate(k: torch.Tensor, s: StepSizes) -> torch.Tensor:
     ``if rem(lfts, 5) == 0: lc = lc - 0.05; if lc < 0.01: lc = 0.005``, in closed form)."""
     lr = s.lr_initial - s.lr_drop * torch.div(k, s.lr_every, rounding_mode="floor").double()
     return torch.where(lr < s.lr_below, torch.full_like(lr, s.lr_floor), lr)
+
+
+def applied_force(v: torch.Tensor, F: float, output: str) -> torch.Tensor:
+    """The force the plant gets from the action network's output ``v`` in (-1, 1): ``F sign(v)``
+    (``v >= 0``: ``+F``; the Si lab's cart-pole code), or ``F v`` for ``output="continuous"`` (He, Ni
+    and Fu's triple link: a voltage ``30 v`` within +/-30 V at 24.7125 N/V, ``F = 741.375`` N)."""
+    if output == "continuous":
+        return F * v
+    return torch.where(v >= 0, F, -F).to(v.dtype)
 
 
 def critic_forward(pc: dict, z: torch.Tensor, v: torch.Tensor):
@@ -289,6 +303,14 @@ def noise_levels(noise, device) -> dict:
     return {k: torch.tensor(v, dtype=torch.float64, device=device) for k, v in noise.active.items()}
 
 
+def fresh_starts(half_width: list[float], seed, counter, ids, dtype) -> torch.Tensor:
+    """Starts and restarts uniform in ``plant.init_half_width``, drawn for (learner, ``counter``); where
+    every width is 0 (the Si lab's code, their cart-pole) the zero state, drawn from no stream."""
+    if not any(half_width):
+        return torch.zeros(len(ids), len(half_width), dtype=dtype, device=ids.device)
+    return rng.random_states(seed, ids, counter.expand_as(ids), half_width, rng.STREAM_INIT, dtype)
+
+
 def start_state(rule, seed, ids, x, params: dict, J_prev: torch.Tensor, level: dict, history: int) -> dict:
     """The state a rule of their protocol (``SiWang``, ``GrHDP``) starts from: learners ``ids`` at
     ``x`` with ``params``, no step, failure or redraw yet, ``history`` trial lengths of zero."""
@@ -361,7 +383,7 @@ class SiWang(LearningRule):
         self.limits = plant.failure_limits_tensor(torch.zeros((), dtype=dtype, device=self.device))
         self.force = float(plant.input_limits[0])
         self.divisor = cast(torch.Tensor, controller.critic.divisor)  # the code's NF
-        self.start = torch.zeros(2 * plant.n_coords, dtype=dtype, device=self.device)  # the zero state
+        self.init_half_width = [float(w) for w in plant.init_half_width]  # 0 on their cart-pole
 
     # --- weights ---------------------------------------------------------------------------------
     def draw(self, seed, ids, draws, like: dict, stream: int) -> dict:
@@ -381,7 +403,7 @@ class SiWang(LearningRule):
             "critic": self.draw(seed, ids, draws, like["critic"], STREAM_CRITIC),
             "actor": self.draw(seed, ids, draws, like["actor"], STREAM_ACTOR),
         }
-        x = self.start.expand(n, -1).clone()
+        x = fresh_starts(self.init_half_width, seed, zero, ids, self.dtype)
         level = noise_levels(self.noise, dev)
         J_prev = self.start_J(params, x, level, seed, ids, zero)
         return cast(State, start_state(self, seed, ids, x, params, J_prev, level, self.rule.redraw_history))
@@ -402,8 +424,7 @@ class SiWang(LearningRule):
         F = self.force
 
         def act(y):
-            v, _ = actor_forward(pa, y / self.divisor.to(y.dtype))
-            return torch.where(v >= 0, F, -F).to(y.dtype)
+            return applied_force(actor_forward(pa, y / self.divisor.to(y.dtype))[0], F, st.output)
 
         plant = self.plant if self.eager else self.plant.with_parameters(s["plant"])
         t = closed_loop_step(plant, act, x, self.limits, NoiseDraw(level, seed, ids, step.expand_as(ids)))
@@ -426,7 +447,8 @@ class SiWang(LearningRule):
         new["failures"] = s["failures"] + failed.long()
         length = s["trial_steps"] + 1  # the trial's steps, the failing one included (the code's lfts)
         new["trial_steps"] = torch.where(failed, 0, length)
-        new["x"] = where_rows(failed, self.start.expand_as(x_next), x_next)
+        start = fresh_starts(self.init_half_width, seed, next_step, ids, x.dtype)
+        new["x"] = where_rows(failed, start, x_next)
         history = torch.where(
             failed.unsqueeze(-1), torch.cat((s["history"][:, 1:], length.unsqueeze(-1)), 1), s["history"]
         )
