@@ -64,7 +64,7 @@ METHODS = {
 }
 # starts (and restarts) for the cart-pole's state (theta, y, theta', y'): the plant's (theta within
 # 0.1 rad, the rest 0); He, Ni and Fu's (theta within 0.1 deg, theta' within about 0.5 deg/s, the cart
-# at rest: conf/rule/grhdp.yaml's); Si and Wang's code (the zero state)
+# at rest: conf/published/grhdp_cartpole.yaml's); Si and Wang's code (the zero state)
 STARTS = {
     "plant": [],
     "he": ["++plant.init_half_width=[0.0017453292519943296,0.0,0.008726646259971648,0.0]"],

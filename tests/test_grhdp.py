@@ -36,14 +36,15 @@ def step_size(lfts):
 
 
 def oracle_step(wc1, wc2, wa1, wa2, wr1, wr2, state, Jprev, lfts, Nc=80, Na=100, Nr=50, Tc=0.05, Ta=0.005,
-                Tr=0.05):  # fmt: skip
+                Tr=0.05, continuous=False):  # fmt: skip
     """One sampling step of one learner from the paper's equations: ``wc1`` (6 inputs [z, s, v], 6),
-    ``wc2`` (6,), ``wa1`` (4, 6), ``wa2`` (6,), ``wr1`` (5 inputs [z, v], 6), ``wr2`` (6,)."""
+    ``wc2`` (6,), ``wa1`` (4, 6), ``wa2`` (6,), ``wr1`` (5 inputs [z, v], 6), ``wr2`` (6,);
+    ``continuous``: the force ``MAG v`` (their triple link's voltage), not ``MAG sign(v)``."""
     wc1, wc2, wa1, wa2, wr1, wr2 = (w.copy() for w in (wc1, wc2, wa1, wa2, wr1, wr2))
     hid = wc2.size
     inputs = state / NF
     v = bsig(bsig(inputs @ wa1) @ wa2)
-    newSt = rk4(state, MAG * (1.0 if v >= 0 else -1.0))
+    newSt = rk4(state, MAG * v if continuous else MAG * (1.0 if v >= 0 else -1.0))
     inputs = newSt / NF
 
     def reference(v):
@@ -159,14 +160,15 @@ def assert_matches(new, rec, want, i):
     assert float(rec["s"][i, 0]) == pytest.approx(want["s"], rel=1e-9, abs=1e-12)
 
 
+@pytest.mark.parametrize("output", ["sign", "continuous"])
 @pytest.mark.parametrize("scale", [1.0, 2.5])  # 2.5: a critic far from its targets (more cycles)
-def test_one_step_of_the_rule_is_the_papers_equations_computed_by_hand(scale):
+def test_one_step_of_the_rule_is_the_papers_equations_computed_by_hand(scale, output):
     W = weights(len(CASES), scale=scale)
-    rule = make_rule(len(CASES))
+    rule = make_rule(len(CASES), f"rule.output={output}")
     new, rec = run_cases(rule, W, CASES)
     seen_failure, seen = False, [0, 0, 0]
     for i, case in enumerate(CASES):
-        want = oracle_of(W, i, case)
+        want = oracle_of(W, i, case, continuous=output == "continuous")
         assert_matches(new, rec, want, i)
         if want["failure"]:
             seen_failure = True

@@ -50,13 +50,15 @@ def rk4(x, force, h=0.02):  # the stand-in for their ode45
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def oracle_step(wc1, wc2, wa1, wa2, state, Jprev, lfts):
+def oracle_step(wc1, wc2, wa1, wa2, state, Jprev, lfts, continuous=False):
     """One pass of the code's ``while (lfts < Tit)`` body for one learner, its variable names kept:
-    ``wc1`` (5, 6), ``wc2`` (6,), ``wa1`` (4, 6), ``wa2`` (6,)."""
+    ``wc1`` (5, 6), ``wc2`` (6,), ``wa1`` (4, 6), ``wa2`` (6,). ``continuous``: the force is ``MAG v``
+    (He, Ni and Fu's voltage-driven triple link's form, ``rule.output=continuous``), not the code's
+    ``MAG sign(v)``."""
     wc1, wc2, wa1, wa2 = (w.copy() for w in (wc1, wc2, wa1, wa2))
     inputs = state / NF
     newAction = bsig(bsig(inputs @ wa1) @ wa2)  # the v left by the last step's action cycles
-    u = MAG * (1.0 if newAction >= 0 else -1.0)
+    u = MAG * newAction if continuous else MAG * (1.0 if newAction >= 0 else -1.0)
     newSt = rk4(state, u)
     inputs = newSt / NF
     g = bsig(inputs @ wa1)
@@ -129,10 +131,11 @@ CASES = [
 ]
 
 
+@pytest.mark.parametrize("output", ["sign", "continuous"])
 @pytest.mark.parametrize("scale", [1.0, 2.5])  # 2.5: weights past 1.5 (the critic's rescaling)
-def test_one_step_of_the_rule_is_the_codes_step_computed_by_hand(scale):
+def test_one_step_of_the_rule_is_the_codes_step_computed_by_hand(scale, output):
     n = len(CASES)
-    rule = make_rule(n)
+    rule = make_rule(n, f"rule.output={output}")
     state = rule.init_state()
     rs = np.random.default_rng(7)
     W = {
@@ -147,8 +150,9 @@ def test_one_step_of_the_rule_is_the_codes_step_computed_by_hand(scale):
     new, rec = rule.step(state)
     seen_failure = seen_cycles = False
     for i, (x, J_prev, lfts) in enumerate(CASES):
-        want = oracle_step(W["critic"]["W1"][i].T, W["critic"]["w2"][i], W["actor"]["W1"][i].T,
-                           W["actor"]["w2"][i, 0], np.array(x), J_prev, lfts)  # fmt: skip
+        c, a = W["critic"], W["actor"]
+        want = oracle_step(c["W1"][i].T, c["w2"][i], a["W1"][i].T, a["w2"][i, 0], np.array(x), J_prev, lfts,
+                           output == "continuous")  # fmt: skip
         got = new["params"]
         np.testing.assert_allclose(got["critic"]["W1"][i].numpy().T, want["wc1"], rtol=1e-9, atol=1e-12)
         np.testing.assert_allclose(got["critic"]["w2"][i].numpy(), want["wc2"], rtol=1e-9, atol=1e-12)
@@ -181,6 +185,34 @@ def test_the_critic_sees_the_continuous_v_and_the_plant_gets_F_sign_v():
     assert torch.equal(rec["u"][:, 0], torch.where(v0[:, 0] >= 0, 10.0, -10.0).double())
     J, _ = si_wang.critic_forward(pc, z, v.unsqueeze(-1))
     assert torch.allclose(rec["J"], J)
+
+
+@pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])  # GrHDP shares applied_force
+def test_rule_output_continuous_applies_F_v_where_sign_applies_F_sign_v(rule_name):
+    """The same learners at the same states: ``rule.output=sign`` gives the plant ``F sign(v)``,
+    ``continuous`` gives ``F v``, so flipping the option changes the force applied."""
+    forces = {}
+    for output in ("sign", "continuous"):
+        cfg = compose([f"rule={rule_name}", "learners=5", "seed=1", "compile=never", f"rule.output={output}"])
+        plant = build_plant(cfg)
+        rule = build_rule(cfg, plant, build_controller(cfg, plant))
+        state = rule.init_state()
+        state["x"] = 0.02 * torch.randn(5, 4, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+        _, rec = rule.step(state, learn=False)
+        v, _ = si_wang.actor_forward(state["params"]["actor"], state["x"] / rule.divisor)
+        want = 10.0 * v[:, 0] if output == "continuous" else torch.where(v[:, 0] >= 0, 10.0, -10.0).double()
+        torch.testing.assert_close(rec["u"][:, 0], want, rtol=1e-15, atol=0)
+        forces[output] = rec["u"][:, 0]
+    assert (forces["sign"] - forces["continuous"]).abs().min() > 0.01
+
+
+def test_rule_output_is_sign_or_continuous():
+    with pytest.raises(
+        ConfigError, match=r"^rule.output='bang' is not known; allowed: \['continuous', 'sign'\]$"
+    ):
+        compose(["rule=si_wang", "rule.output=bang"])
+    with pytest.raises(ConfigError, match=r"^rule.output=1 is not allowed; it must be str$"):
+        compose(["rule=grhdp", "rule.output=1"])
 
 
 def test_the_critic_error_is_alpha_J_minus_J_prev_minus_r():
@@ -262,18 +294,45 @@ def test_every_rule_setting_is_range_checked_at_compose_with_one_line_naming_it(
     assert field in str(info.value) and "\n" not in str(info.value)
 
 
+@pytest.mark.parametrize("plant", ["cartpole", "triple_link_cartpole"])
 @pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])  # GrHDP shares this protocol
-def test_train_runs_the_rule_on_their_protocol(tmp_path, rule_name):
+def test_train_runs_the_rule_on_their_protocol(tmp_path, rule_name, plant):
     import json
 
     from slvsc_torch.runner import train
 
-    cfg = compose([f"rule={rule_name}", "learners=4", "protocol.balance_steps=50", "protocol.max_trials=3",
-                   "compile=never", "log.tensorboard=false", "log.progress=false"])  # fmt: skip
+    cfg = compose([f"rule={rule_name}", f"plant={plant}", "learners=4", "protocol.balance_steps=20",
+                   "protocol.max_trials=2", "compile=never", "log.tensorboard=false",
+                   "log.progress=false"])  # fmt: skip
     metrics = train(cfg, tmp_path)
     saved = json.loads((tmp_path / "metrics.json").read_text())
-    assert saved["protocol"] == "trials" and saved["n_learners"] == 4 and saved["balance_steps"] == 50
+    assert saved["protocol"] == "trials" and saved["n_learners"] == 4 and saved["balance_steps"] == 20
     assert 0.0 <= metrics["success_rate"] <= 1.0 and metrics["unfinished"] == 0
+
+
+@pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])
+def test_rule_on_the_triple_link_is_he_ni_and_fus_setup(rule_name):
+    """``rule=si_wang|grhdp plant=triple_link_cartpole`` composes conf/published/RULE_PLANT.yaml: their
+    Eq. 33's Coulomb friction, the continuous voltage-driven force, their networks (critic 10-20-1 for
+    GrHDP, 9-20-1 for Si and Wang's critic without s; action 8-14-1; reference 9-14-1), starts within
+    +/-1 deg with the cart at rest, and 6000-step trials within 3000."""
+    cfg = compose([f"rule={rule_name}", "plant=triple_link_cartpole", "learners=200", "compile=never"])
+    assert (
+        cfg.protocol.balance_steps == 6000 and cfg.protocol.max_trials == 3000 and cfg.protocol.max_s is None
+    )
+    plant = build_plant(cfg)
+    assert (plant.cart_coulomb, plant.joint_coulomb, plant.tau) == (0.07, 0.003, 0.005)
+    rule = build_rule(cfg, plant, build_controller(cfg, plant))
+    assert rule.rule.output == "continuous" and rule.force == pytest.approx(24.7125 * 30.0)
+    state = rule.init_state()
+    shapes = {k: tuple(v["W1"].shape[1:]) for k, v in state["params"].items()}
+    want = {"critic": (20, 9), "actor": (14, 8)}
+    if rule_name == "grhdp":
+        want = {"critic": (20, 10), "actor": (14, 8), "reference": (14, 9)}
+    assert shapes == want
+    x = state["x"]
+    assert (x[:, [0, 4]] == 0).all() and (x[:, 1:4].abs() <= math.radians(1.0)).all()
+    assert x[:, 1:4].std() > math.radians(0.4)  # drawn, not the zero state
 
 
 @pytest.mark.slow  # compiles its own graph (a minute or two on 2 cores)

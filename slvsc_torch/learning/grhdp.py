@@ -13,7 +13,9 @@ reading ``z = x / scale``:
 
 He, Ni and Fu give no network sizes for the cart-pole: here 6 hidden units in each (Si and Wang's
 cart-pole networks have 6), so reference 5-6-1, critic 6-6-1, action 4-6-1, on Si and Wang's input
-scaling (``conf/rule/grhdp.yaml``). One sampling step of one learner:
+scaling (``conf/published/grhdp_cartpole.yaml``); on their triple link theirs, critic 10-20-1,
+action 8-14-1, reference 9-14-1, driven by the continuous ``F v``
+(``conf/published/grhdp_triple_link_cartpole.yaml``). One sampling step of one learner:
 
 1. the plant gets ``F sign(v)`` (or ``F v``) for the action network's ``v`` at the present reading, and
    steps ``tau``;

@@ -26,7 +26,10 @@ docs/literature.md and ../shared/ANCHORS.md list what it does). One sampling ste
    steps, both networks are drawn afresh from ``U[-1, 1]`` (the history is kept).
 
 The code's ``while lfts < Tit`` ends a trial after 5999 steps (``Tit = 120 s / 0.02 s``), so its
-success is 5999 steps without a failure (``conf/rule/si_wang.yaml`` sets ``protocol.balance_steps``).
+success is 5999 steps without a failure (``conf/published/si_wang_cartpole.yaml`` sets
+``protocol.balance_steps``). On the triple link (``plant=triple_link_cartpole``:
+``conf/published/si_wang_triple_link_cartpole.yaml``) the rule runs He, Ni and Fu's setup: their
+voltage-driven force ``F v`` (``rule.output=continuous``), their starts and failure, their networks.
 It integrates with ``ode45``; here the library's RK4 at 0.02 s is the stand-in. Noise (``noise.*``)
 is the library's: the networks read the sensors, the plant gets the actuators' force.
 Departures from the code, each for a reason: the code's runs share one redraw history (it is not
