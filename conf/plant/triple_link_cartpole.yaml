@@ -28,6 +28,11 @@ plant:
   g: 9.8
   cart_friction: 5.5
   joint_friction: 0.00026875
+  # He, Ni and Fu's Eq. 33 Coulomb friction (cart 0.07 N, joints 0.003 N m), off here as in the class:
+  # conf/published/*_triple_link_cartpole.yaml switch it on with their voltage-driven setup
+  cart_coulomb: 0.0
+  joint_coulomb: 0.0
+  coulomb_eps: 0.05  # the smoothed sign tanh(v / coulomb_eps), m/s and rad/s
   tau: 0.005
   integrator: rk4
   substeps: 1
