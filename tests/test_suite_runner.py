@@ -56,6 +56,12 @@ def test_a_bad_override_is_refused_before_any_run(capsys):
     assert "override: gamma=2" in capsys.readouterr().err
 
 
+def test_an_override_is_checked_against_the_plants_asked_for():
+    run.parse(["--plants", "spring_chain", "surface.delta=[0.3,0.3,0.3]"])  # three coordinates
+    with pytest.raises(SystemExit):
+        run.parse(["--plants", "cartpole", "surface.delta=[0.3,0.3,0.3]"])
+
+
 def test_every_suite_command_the_docs_print_parses():
     root = Path(__file__).resolve().parents[1]
     found = []

@@ -29,6 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SUITE_DIR = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(SUITE_DIR))  # suite_plants, for the overrides' check in parse()
 from slvsc_torch.build import compose  # noqa: E402
 from slvsc_torch.errors import ConfigError  # noqa: E402
 from slvsc_torch.evaluation.metrics import wilson_interval  # noqa: E402
@@ -59,14 +60,18 @@ LOGS = ("log.tensorboard=false", "log.figure=false", "log.progress=false")
 QUIET = (*LOGS, "checkpoint.every_s=1000")  # train.py's: one checkpoint, at the end
 
 
+def search_path(config_dirs: list[Path]) -> str:
+    """The Hydra override that searches ``config_dirs`` after conf/ (``plant=NAME`` finds them)."""
+    return "hydra.searchpath=[" + ",".join(f"file://{d}" for d in config_dirs) + "]"
+
+
 def run_json(script: str, args: list[str], config_dirs: list[Path]) -> dict:
     """``python scripts/SCRIPT args``'s metrics (the JSON line on stdout), with ``config_dirs``
     searched after conf/ for ``plant=NAME``; raises with its stderr's last line."""
     # the caller's PYTHONPATH, made absolute: the scripts run from the checkout's root
     given = [os.path.abspath(p) for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SUITE_DIR), *given])}
-    searchpath = "hydra.searchpath=[" + ",".join(f"file://{d}" for d in config_dirs) + "]"
-    cmd = [sys.executable, str(ROOT / "scripts" / script), searchpath, *args]
+    cmd = [sys.executable, str(ROOT / "scripts" / script), search_path(config_dirs), *args]
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
     if out.returncode != 0:
         lines = [ln for ln in out.stderr.strip().splitlines() if "HYDRA_FULL_ERROR" not in ln]
@@ -178,10 +183,20 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     bad = [o for o in args.overrides if "=" not in o]
     if bad:
         ap.error(f"override {bad[0]!r} is not key=value")
-    try:  # the configuration under test, composed once here rather than failing in every run
-        compose(args.overrides)
-    except ConfigError as exc:
-        ap.error(f"override: {exc}")
+    # the configuration under test, composed here rather than failing in every run: with the first
+    # plant that takes the overrides (one with three coordinates takes a surface.delta of three values
+    # that the others refuse; those rows then fail alone), else with the default plant (a user's plant
+    # imports only in its runs, under their PYTHONPATH); refused if none does
+    errors = []
+    for plant in [*plants, None]:
+        try:
+            chosen = [] if plant is None else [search_path(args.config_dirs), f"plant={plant}"]
+            compose([*chosen, *args.overrides])
+            break
+        except ConfigError as exc:
+            errors.append(exc)
+    else:
+        ap.error(f"override: {errors[0]}")
     return args
 
 
