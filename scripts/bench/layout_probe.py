@@ -20,6 +20,14 @@ steps per second = ``N`` x updates per second. Run from the checkout's root::
 
     python scripts/bench/layout_probe.py
     python scripts/bench/layout_probe.py --sizes 4096 --repeats 3
+
+Measured 2026-12-24 (2 cores, one thread, load about 0.6-0.9, torch 2.13 CPU): learners-last/first
+1.31x at N=1 (call overhead only), 0.70x at 4096 (0.53x-0.80x over three runs), 0.78x at 65,536; the
+blocked layout 1.22x, 0.74x, 1.06x. Inductor does vectorize the learners-last loops over learners
+(16 learners a vector, no masked tail), but a pointwise op on ``(162, N)`` (loop: features outer) and a
+reduction over the features (loop: learners outer, features inner) get different loop orders and do
+not fuse, so the SGD step, the finite check, the ``where`` and the next ``J`` are each one more pass
+over a ``(162, N)`` array; learners-first fuses them per learner row.
 """
 
 from __future__ import annotations
@@ -100,31 +108,33 @@ def last_update(rule: ADHDP, hyper: dict):
     lr_c, lr_a = hyper["lr_critic"].to(DTYPE), hyper["lr_actor"].to(DTYPE)
     cost = hyper["failure_cost"].to(DTYPE)
 
+    # every tensor is (*blocks, rows, B): the rows (states, features, weights) on axis -2, the
+    # learners of a block on the last axis; a per-learner scalar is (*blocks, B)
     def observe(x):  # (4, N) -> z (2, N)
-        return (c0 * x[:2] + x[2:]) / delta
+        return (c0 * x[..., :2, :] + x[..., 2:, :]) / delta
 
     def J(z, u_over_F, Wc):  # z (2, N), u/F (N,), Wc (162, N) -> (N,)
         z = z.clamp(-span, span)
-        d2 = (z[0:1] - c0x) ** 2 + (z[1:2] - c0y) ** 2  # (81, N)
+        d2 = (z[..., 0:1, :] - c0x) ** 2 + (z[..., 1:2, :] - c0y) ** 2  # (81, N)
         psi = torch.exp(-d2 * inv)
-        phi = torch.cat((psi, psi * u_over_F), dim=0)  # (162, N)
-        return (phi * Wc).sum(0)
+        phi = torch.cat((psi, psi * u_over_F.unsqueeze(-2)), dim=-2)  # (162, N)
+        return (phi * Wc).sum(-2)
 
     def pre_action(z, Wa):  # Wa (2, N) -> v (N,)
-        return (z * Wa).sum(0)
+        return (z * Wa).sum(-2)
 
     def hard(v):
         return torch.where(v >= 0, F, -F)
 
     def sgd(p, g, diverged, hold=None):
-        keep = (~diverged).to(DTYPE)
+        keep = (~diverged).to(DTYPE).unsqueeze(-2)
         new = p - lr_c * g * keep if hold is None else p - lr_a * g * keep
-        finite = new.isfinite().all(0)
+        finite = new.isfinite().all(-2)
         if hold is not None:
             finite = finite | hold
         diverged = diverged | ~finite
         frozen = diverged if hold is None else diverged | hold
-        return torch.where(frozen, p, new), diverged
+        return torch.where(frozen.unsqueeze(-2), p, new), diverged
 
     def critic_loss(Wc, z, u, z_next, u_next, U_next, failed):
         J_next = J(z_next, u_next / F, Wc.detach())
@@ -154,16 +164,31 @@ def last_update(rule: ADHDP, hyper: dict):
     return update
 
 
-def to_last(inp: dict[str, torch.Tensor]) -> tuple:
-    """The learners-first inputs in the learners-last layout (contiguous: the layout is logical)."""
-    c = lambda t: t.t().contiguous()  # noqa: E731
-    return (c(inp["x"]), inp["u"][:, 0].contiguous(), c(inp["x_next"]), inp["U_next"], inp["failed"],
-            c(inp["Wc"]), c(inp["Wa"][:, 0, :]), inp["diverged"])  # fmt: skip
+def to_last(inp: dict[str, torch.Tensor], block: int | None = None) -> tuple:
+    """The learners-first inputs in the learners-last layout (contiguous: the layout is logical).
+    ``block=None``: rows-first ``(rows, N)``; ``block=B``: blocked ``(N/B, rows, B)``."""
+    n = inp["x"].shape[0]
+    b = n if block is None else min(block, n)
+    lead = () if block is None else (n // b,)
+
+    def rows(t):  # (N, rows) -> (rows, N) or (N/B, rows, B)
+        t = t.reshape(n // b, b, -1).transpose(1, 2).contiguous()
+        return t[0] if block is None else t
+
+    def scal(t):  # (N,) -> (N,) or (N/B, B)
+        return t.reshape(*lead, b).contiguous()
+
+    x, x_next, Wc, Wa = (rows(inp[k]) for k in ("x", "x_next", "Wc", "Wa"))
+    u, U_next, failed, diverged = (scal(inp[k]) for k in ("u", "U_next", "failed", "diverged"))
+    return x, u, x_next, U_next, failed, Wc, Wa, diverged
 
 
 def to_first_out(out: tuple) -> tuple:
+    """Back to learners first, from either learners-last layout."""
     Wc, Wa, diverged, J, e_c, e_a = out
-    return Wc.t(), Wa.t().unsqueeze(1), diverged, J, e_c, e_a
+    r = lambda t: t.transpose(-1, -2).reshape(-1, t.shape[-2])  # noqa: E731
+    f = lambda t: t.reshape(-1)  # noqa: E731
+    return r(Wc), r(Wa).unsqueeze(1), f(diverged), f(J), f(e_c), f(e_a)
 
 
 def args_first(inp):
@@ -188,18 +213,19 @@ def compare(name: str, ref: tuple, got: tuple) -> bool:
     return ok
 
 
-def check(n: int, seed: int) -> bool:
+def check(n: int, seed: int, block: int) -> bool:
     rule = default_rule(n)
     hyper = rule.init_state()["hyper"]
     inp = random_inputs(rule, n, seed)
     ref = first_update(rule, hyper)(*args_first(inp))  # the library, eager
     last = last_update(rule, hyper)
-    ok = compare(f"N={n} learners-last eager vs library eager", ref, to_first_out(last(*to_last(inp))))
-    ok &= compare(
-        f"N={n} learners-last compiled vs library eager",
-        ref,
-        to_first_out(torch.compile(last, fullgraph=True, dynamic=False)(*to_last(inp))),
-    )
+    ok = True
+    for name, blk in (("learners-last", None), (f"blocked (N/{block}, rows, {block})", block)):
+        ok &= compare(f"N={n} {name} eager vs library eager", ref, to_first_out(last(*to_last(inp, blk))))
+        compiled = torch.compile(last, fullgraph=True, dynamic=False)
+        ok &= compare(
+            f"N={n} {name} compiled vs library eager", ref, to_first_out(compiled(*to_last(inp, blk)))
+        )
     ok &= compare(
         f"N={n} library compiled vs library eager",
         ref,
@@ -237,6 +263,7 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 4096, 65536])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--seconds", type=float, default=1.0)
+    ap.add_argument("--block", type=int, default=64, help="learners per block of the blocked layout")
     ap.add_argument("--no-check", action="store_true")
     a = ap.parse_args()
     torch.set_num_threads(1)
@@ -246,7 +273,7 @@ def main() -> None:
           f"{'/'.join(f'{v:.2f}' for v in load0)}")  # fmt: skip
     if not a.no_check:
         print("check against the library's ADHDP.update (random transitions, random weights):")
-        ok = all(check(n, seed) for n, seed in ((1, 100), (37, 101), (4096, 102)))
+        ok = all(check(n, seed, a.block) for n, seed in ((1, 100), (37, 101), (4096, 102)))
         if not ok:
             print("  CHECK FAILED")
     rows = []
@@ -257,24 +284,22 @@ def main() -> None:
         inp["diverged"] = torch.zeros_like(inp["diverged"])
         first = torch.compile(first_update(rule, hyper), fullgraph=True, dynamic=False)
         last = torch.compile(last_update(rule, hyper), fullgraph=True, dynamic=False)
-        t0 = time.perf_counter()
-        first(*args_first(inp))
-        t1 = time.perf_counter()
-        last(*to_last(inp))
-        t2 = time.perf_counter()
+        blocked = torch.compile(last_update(rule, hyper), fullgraph=True, dynamic=False)
         r_first = rate(first, args_first(inp), n, a.repeats, a.seconds)
         r_last = rate(last, to_last(inp), n, a.repeats, a.seconds)
-        rows.append((n, r_first, r_last, t1 - t0, t2 - t1))
-        print(
-            f"  N={n}: first {r_first:.4g}/s, last {r_last:.4g}/s (compile {t1 - t0:.1f} s, {t2 - t1:.1f} s)"
-        )
+        r_block = rate(blocked, to_last(inp, a.block), n, a.repeats, a.seconds)
+        rows.append((n, r_first, r_last, r_block))
+        print(f"  N={n}: first {r_first:.4g}/s, last {r_last:.4g}/s, blocked {r_block:.4g}/s")
     load1 = os.getloadavg()
     print()
-    print("| N | learners-first learner steps/s | learners-last learner steps/s | last/first |")
-    print("|---:|---:|---:|---:|")
-    for n, rf, rl, _, _ in rows:
-        print(f"| {n} | {rf / 1e6:.3f} M | {rl / 1e6:.3f} M | {rl / rf:.2f}x |")
-    print(f"load average at start {'/'.join(f'{v:.2f}' for v in load0)}, "
+    print(f"| N | learners-first (library) | learners-last (rows, N) | last/first "
+          f"| blocked (N/{a.block}, rows, {a.block}) | blocked/first |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|")
+    for n, rf, rl, rb in rows:
+        print(f"| {n} | {rf / 1e6:.3f} M | {rl / 1e6:.3f} M | {rl / rf:.2f}x "
+              f"| {rb / 1e6:.3f} M | {rb / rf:.2f}x |")  # fmt: skip
+    print("learner steps/s (N x updates/s), median of repeats; "
+          f"load average at start {'/'.join(f'{v:.2f}' for v in load0)}, "
           f"at end {'/'.join(f'{v:.2f}' for v in load1)}")  # fmt: skip
 
 
