@@ -223,7 +223,7 @@ def main(argv=None) -> int:
             fixed(args.a, args.overrides)
         elif args.what == "checkpoint":
             e = args.edges
-            if e[0] < 0 or any(b <= a for a, b in zip(e, e[1:], strict=False)):
+            if not e or e[0] < 0 or any(b <= a for a, b in zip(e, e[1:], strict=False)):
                 raise ConfigError(f"--edges {args.edges} is not allowed; give increasing numbers from 0")
             from_checkpoint(args.path, args.edges)
         elif args.what == "long":
