@@ -29,7 +29,7 @@ from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.control.features import SPAN
 from slvsc_torch.control.learner_module import LearnerModule, model_sizes
-from slvsc_torch.control.surface import surface_from_spec
+from slvsc_torch.control.surface import decoupling_law, surface_from_spec
 from slvsc_torch.errors import first_line, non_negative, positive
 from slvsc_torch.evaluation.protocol import EvalResult, evaluate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
@@ -86,6 +86,7 @@ def graph_key(cfg: Config) -> dict:
     for k in _TOP_SET_OR_NOT:
         d[k] = d[k] is not None
     d["actor"]["explore"] = d["actor"]["explore"] > 0
+    d["actor"].pop("start", None)  # the initial weights are values of the state
     d["noise"] = sorted(k for k, v in d["noise"].items() if v)
     d["eval"] = {"episodes": d["eval"]["episodes"], "half_width": d["eval"]["half_width"]}
     plant = target_class("plant", cfg.plant)
@@ -307,10 +308,46 @@ def build_controller(
         critic.init_parameters(cfg.seed, ids, STREAM_CRITIC_INIT, c.init_std)
         if actor is not None:
             actor.init_parameters(cfg.seed, ids, STREAM_ACTOR_INIT, a.init_std)
+            law = actor_start(cfg, plant, actor)
+            if law is not None:
+                with torch.no_grad():
+                    getattr(actor, actor.law).copy_(law.to(getattr(actor, actor.law)))
     output_map = OutputMap(list(plant.input_limits), a.output, a.gradient)
     c0, delta = resolve_surface(cfg)  # a validated config's are filled already
     ctrl = SelfLearningController(critic, actor, output_map, c0, delta)
     return ctrl.to(device=cfg.device, dtype=dtype_of(cfg))
+
+
+def actor_start(cfg: Config, plant: EulerLagrangePlant, actor: LearnerModule | None) -> torch.Tensor | None:
+    """Where ``actor.start=bump`` starts an action model linear in ``z`` (``LearnerModule.law``): at
+    the bump test's decoupling law (``control.surface.decoupling_law``), each row of ``Wa`` of the
+    norm a random draw's row has on average (``init_std sqrt(n)``), every learner the same; None (the
+    random draw) for ``actor.start=random``, an underactuated plant, or a model without a ``law``.
+
+    The paper is silent on the initial weights. This one law is what one bump test of each actuator
+    says about a fully actuated plant, so it is what a model-free learner can start from; on the
+    suite's fully actuated plants it lifts the horizontal arm from 0.949 to 0.996 and the spring
+    chain from 0.941 to 1.000 after 30 s (seed 0), and on the underactuated ones, where the law
+    reduces to ``-G^T`` (m = 1), it lost (docs/suite.md)."""
+    if cfg.actor.start != "bump" or actor is None or actor.law is None:
+        return None
+    W = decoupling_law(plant, resolve_surface(cfg, plant)[1])
+    if W is None:
+        return None
+    return cfg.actor.init_std * W.shape[1] ** 0.5 * W
+
+
+def start_words(cfg: Config) -> str:
+    """Where ``cfg``'s action model starts, in words, for the run's first line."""
+    model = cfg.actor.model
+    if model is None:
+        return "no action model"
+    law = getattr(target_class("actor.model", model), "law", None)
+    if cfg.actor.start == "bump" and law is not None:
+        plant = build_target("plant", cfg.plant)
+        if decoupling_law(plant, resolve_surface(cfg, plant)[1]) is not None:
+            return "action model from the bump test's decoupling law (actor.start)"
+    return "action model from a random draw"
 
 
 def build_rule(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController) -> LearningRule:

@@ -54,6 +54,7 @@ DTYPES = ("float32", "float64")
 # whether the learning and evaluation steps run through torch.compile: "auto" compiles when the run is
 # long enough to repay the compile (slvsc_torch.build.COMPILE_MIN_LEARNER_STEPS), "always", "never"
 COMPILE = ("auto", "always", "never")
+STARTS = ("bump", "random")  # actor.start
 # the entries built by hydra.utils.instantiate, and the base class each must derive from
 TARGETS = {
     "plant": "slvsc_torch.plants.base.EulerLagrangePlant",
@@ -96,10 +97,14 @@ class ActorConfig:
     output: str = "bang_bang"  # "bang_bang" (Section 5.2 clamp to +/-F) or "tanh" (F tanh v)
     gradient: str = "tanh"  # straight-through surrogate through the clamp: "tanh" or "identity"
     init_std: float = RULE.actor_init_std
+    # where the weights start: "bump", at the bump test's decoupling law on a fully actuated plant
+    # (build.actor_start; the random draw elsewhere), or "random", N(0, init_std^2) everywhere
+    start: str = "bump"
     cycles: int = RULE.actor_cycles  # action-model updates per sampling step, on the same transition
     explore: float = RULE.actor_explore  # probability of flipping an applied force, during learning only
     explore_s: float | None = RULE.actor_explore_s  # flips only in each trial's first this many s (null: all)
     update_on_failure: bool = RULE.actor_update_on_failure  # also update on the failing step (the paper's)
+    average: bool = RULE.actor_average  # the frozen controller: the weights averaged over the trial under way
 
 
 @dataclass
@@ -202,6 +207,7 @@ class Config:
         a = self.actor
         _one_of("actor.output", a.output, OUTPUTS)
         _one_of("actor.gradient", a.gradient, GRADIENTS)
+        _one_of("actor.start", a.start, STARTS)
         e = self.eval
         _at_least("eval.episodes", e.episodes, 1)
         _positive("eval.episode_s", e.episode_s)

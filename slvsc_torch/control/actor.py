@@ -58,6 +58,7 @@ class SurfaceActor(LearnerModule):
     """
 
     obs = "s"
+    law = "W"
 
     def __init__(self, n_learners: int, dim: int, n_inputs: int = 1) -> None:
         super().__init__(n_learners, dim=dim, n_inputs=n_inputs)

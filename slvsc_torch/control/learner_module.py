@@ -39,6 +39,9 @@ class LearnerModule(nn.Module):
     """Base for batched-over-learners models: per-learner initialization and selection."""
 
     obs: str  # what the model sees, set by each model class: "s", "xn" or "x" (see the controller's observe)
+    # an action model linear in z = s/delta names its weights Wa (N, m, n) here, so that it can start
+    # at the bump test's decoupling law (actor.start=bump, build.actor_start); None: it cannot
+    law: str | None = None
 
     def __init__(self, n_learners: int, **hparams) -> None:
         super().__init__()

@@ -64,20 +64,47 @@ MAX_C0_TAU = 0.2  # the surface's time constant 1/c0 at least 5 sampling periods
 OUTER_LOOP = CHATTER_MARGIN**2
 
 
-def bump_acceleration(plant) -> torch.Tensor:
-    """``a_i``: how fast one sampling step of bang-bang input changes ``q_i'``, per second, the most
-    over the actuators: from rest at ``x = 0``, ``|q_i'(+F_j) - q_i'(-F_j)| / (2 tau)`` after one step
-    of actuator ``j`` alone at ``+F_j`` and at ``-F_j`` (a bump test: the plant is stepped, not read,
-    and the difference cancels a drift such as gravity's). Float64, shape ``(n,)``."""
+def bump_response(plant) -> torch.Tensor:
+    """``G_ij``: how fast one sampling step of actuator ``j`` at ``+F_j`` against ``-F_j`` changes
+    ``q_i'``, per second, signed: from rest at ``x = 0``, ``(q_i'(+F_j) - q_i'(-F_j)) / (2 tau)`` after
+    one step of actuator ``j`` alone (a bump test: the plant is stepped, not read, and the difference
+    cancels a drift such as gravity's). Float64, shape ``(n, m)``."""
     n, limits = plant.n_coords, plant.input_limits
     x0 = torch.zeros(1, 2 * n, dtype=torch.float64)
-    a = torch.zeros(n, dtype=torch.float64)
+    G = torch.zeros(n, len(limits), dtype=torch.float64)
     for j, F in enumerate(limits):
         u = torch.zeros(1, len(limits), dtype=torch.float64)
         u[0, j] = F
-        dv = (plant.step(x0, u) - plant.step(x0, -u))[0, n:].abs() / (2.0 * plant.tau)
-        a = torch.maximum(a, dv)
-    return a
+        G[:, j] = (plant.step(x0, u) - plant.step(x0, -u))[0, n:] / (2.0 * plant.tau)
+    return G
+
+
+def bump_acceleration(plant) -> torch.Tensor:
+    """``a_i = max_j |G_ij|`` (``bump_response``): how fast one sampling step of bang-bang input
+    changes ``q_i'``, the most over the actuators. Float64, shape ``(n,)``."""
+    return bump_response(plant).abs().amax(dim=1)
+
+
+def decoupling_law(plant, delta: Sequence[float]) -> torch.Tensor | None:
+    """The surface action model's weights ``Wa`` (shape ``(m, n)``, each row of unit norm) of the
+    bump test's decoupling law, or None where the plant has fewer actuators than coordinates.
+
+    In ``z = s / delta`` one step of input moves ``z' = G_z u`` with ``G_z = diag(1 / delta) G``
+    (``bump_response``). Where ``G_z`` is square and invertible (a fully actuated plant), the law
+    ``u = F sign(Wa z)`` with ``Wa = -G_z^-1`` makes ``w = G_z^-1 z`` move as ``w_i' = -sign(w_i)``
+    (``G`` is per full force; the drift aside): each ``w_i`` slides to 0 on its own, so ``s`` reaches
+    the box. An underactuated plant (m < n) has no such law, and its action model starts at the random
+    draw.
+    """
+    G = bump_response(plant)
+    n, m = G.shape
+    if m != n:
+        return None
+    Gz = G / torch.as_tensor(list(delta), dtype=G.dtype).unsqueeze(-1)
+    if torch.linalg.matrix_rank(Gz) < n:
+        return None
+    W = -torch.linalg.inv(Gz)
+    return W / W.norm(dim=-1, keepdim=True)
 
 
 def surface_from_spec(
