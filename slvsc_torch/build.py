@@ -329,7 +329,7 @@ def actor_start(cfg: Config, plant: EulerLagrangePlant, actor: LearnerModule | N
     suite's fully actuated plants it lifts the horizontal arm from 0.949 to 0.996 and the spring
     chain from 0.941 to 1.000 after 30 s (seed 0), and on the underactuated ones, where the law
     reduces to ``-G^T`` (m = 1), it lost (docs/suite.md)."""
-    if cfg.actor.start != "bump" or actor is None or actor.law is None:
+    if cfg.actor.start != "bump" or actor is None or getattr(actor, actor.law or "", None) is None:
         return None
     W = decoupling_law(plant, resolve_surface(cfg, plant)[1])
     if W is None:
@@ -339,14 +339,12 @@ def actor_start(cfg: Config, plant: EulerLagrangePlant, actor: LearnerModule | N
 
 def start_words(cfg: Config) -> str:
     """Where ``cfg``'s action model starts, in words, for the run's first line."""
-    model = cfg.actor.model
-    if model is None:
+    if cfg.actor.model is None:
         return "no action model"
-    law = getattr(target_class("actor.model", model), "law", None)
-    if cfg.actor.start == "bump" and law is not None:
-        plant = build_target("plant", cfg.plant)
-        if decoupling_law(plant, resolve_surface(cfg, plant)[1]) is not None:
-            return "action model from the bump test's decoupling law (actor.start)"
+    plant = build_target("plant", cfg.plant)
+    actor = build_target("actor.model", cfg.actor.model, plant, 1)
+    if actor_start(cfg, plant, actor) is not None:
+        return "action model from the bump test's decoupling law (actor.start)"
     return "action model from a random draw"
 
 

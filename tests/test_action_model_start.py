@@ -127,3 +127,21 @@ def test_an_unknown_start_is_one_line_naming_the_field_and_what_is_allowed(value
     with pytest.raises(ConfigError, match=r"actor.start=.* allowed: \['bump', 'random'\]") as info:
         small_config(**{"actor.start": value})
     assert "\n" not in str(info.value)
+
+
+def test_the_nonlinear_options_linear_term_starts_at_the_law_and_its_network_at_the_random_draw():
+    mlp = {"_target_": "slvsc_torch.control.actor.MLPActor", "hidden": 6, "bias": False, "skip": True}
+    bump, random = (
+        build_controller(validate(arm_config(**{"actor.model": mlp, "actor.start": s})))
+        for s in ("bump", "random")
+    )
+    law = decoupling_law(HorizontalArm(), validate(arm_config()).surface.delta)
+    torch.testing.assert_close(
+        bump.actor.W, (0.1 * 2**0.5 * law).to(bump.actor.W.dtype).expand_as(bump.actor.W)
+    )
+    for (name, p), (_, q) in zip(
+        bump.actor.net.named_parameters(), random.actor.net.named_parameters(), strict=True
+    ):
+        assert torch.equal(p, q), name
+    no_skip = validate(arm_config(**{"actor.model": {**mlp, "skip": False}}))
+    assert start_words(no_skip) == "action model from a random draw"

@@ -72,10 +72,12 @@ class MLPActor(LearnerModule):
     """A one-hidden-layer tanh network on ``z`` (the nonlinear option).
 
     ``bias=False`` makes the network odd in ``z``, like the plant (``x -> -x`` maps ``u -> -u``) and
-    ``SurfaceActor``; ``skip=True`` adds ``SurfaceActor``'s linear term, ``v = Wa . z + MLP(z)``.
+    ``SurfaceActor``; ``skip=True`` adds ``SurfaceActor``'s linear term, ``v = Wa . z + MLP(z)``,
+    which starts where ``SurfaceActor``'s does (``actor.start``).
     """
 
     obs = "s"
+    law = "W"  # None without skip
 
     def __init__(
         self,
