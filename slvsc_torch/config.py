@@ -104,7 +104,6 @@ class ActorConfig:
     explore: float = RULE.actor_explore  # probability of flipping an applied force, during learning only
     explore_s: float | None = RULE.actor_explore_s  # flips only in each trial's first this many s (null: all)
     update_on_failure: bool = RULE.actor_update_on_failure  # also update on the failing step (the paper's)
-    average: bool = RULE.actor_average  # the frozen controller: the weights averaged over the trial under way
 
 
 @dataclass

@@ -1,7 +1,5 @@
-"""Where the action model starts (``actor.start``) and which weights learning leaves
-(``actor.average``): the bump test's decoupling law on a fully actuated plant, worked out here from
-the mass matrix by hand, and the mean of the action model's weights over the trial under way,
-computed here from the recorded weights."""
+"""Where the action model starts (``actor.start``): on a fully actuated plant, at the bump test's
+decoupling law, worked out here from the mass matrix by hand; elsewhere at the random draw."""
 
 from __future__ import annotations
 
@@ -11,12 +9,7 @@ import torch
 
 from slvsc_torch.build import build_controller, build_plant, start_words, validate
 from slvsc_torch.config import to_dict
-from slvsc_torch.control import OutputMap, SelfLearningController
-from slvsc_torch.control.actor import SurfaceActor
-from slvsc_torch.control.critic import RBFCritic
 from slvsc_torch.control.surface import decoupling_law
-from slvsc_torch.learning.adhdp import ADHDP, ADHDPSettings
-from slvsc_torch.learning.trainer import Trainer
 from slvsc_torch.plants import CartPole
 from slvsc_torch.runner import train
 from tests.conftest import small_config
@@ -74,50 +67,6 @@ def test_the_decoupling_law_holds_the_horizontal_arm_with_learning_off_where_ran
 
     assert success("bump") == 1.0
     assert success("random") <= 0.5
-
-
-def averaging_trainer(average: bool) -> Trainer:
-    n = 6
-    critic, actor = RBFCritic(n, dim=2, centers=5, span=2.5), SurfaceActor(n, dim=2)
-    critic.init_parameters(3, torch.arange(n), 100, 0.1)
-    actor.init_parameters(3, torch.arange(n), 200, 0.1)
-    ctrl = SelfLearningController(critic, actor, OutputMap(10.0), 10.0, [2.0, 12.0]).to(torch.float64)
-    plant = CartPole(init_half_width=[0.15, 0.5, 0.3, 0.5])
-    rule = ADHDP(ctrl, plant, ADHDPSettings(actor_average=average, lr_actor=0.3), seed=3, dtype=torch.float64)
-    return Trainer(rule)
-
-
-def test_learning_leaves_the_mean_of_the_action_models_weights_since_the_last_failure():
-    t = averaging_trainer(True)
-    W = [t.state["params"]["actor"]["W"].clone()]
-    failed = []
-    for _ in range(80):
-        rec = t.learn_step(record=True)
-        W.append(t.state["params"]["actor"]["W"].clone())
-        failed.append(rec["failed"].clone())
-    W, failed = torch.stack(W).numpy(), torch.stack(failed).numpy()  # (81, N, 1, 2), (80, N)
-    assert failed.any() and (~failed.any(0)).any()  # some trials end, some last the whole run
-    expected = np.empty_like(W[0])
-    for i in range(W.shape[1]):
-        ends = np.flatnonzero(failed[:, i])
-        first = 0 if len(ends) == 0 else ends[-1] + 1  # the weights after the last failing step on
-        expected[i] = W[first:, i].mean(0)
-    frozen = t.write_back().actor.W.detach().numpy()
-    np.testing.assert_allclose(frozen, expected, rtol=1e-10, atol=1e-12)
-    assert not np.allclose(frozen, W[-1])  # the mean, not the last weights
-    # learning goes on from the last weights, not from the mean
-    last = averaging_trainer(False)
-    for _ in range(80):
-        last.learn_step()
-    np.testing.assert_array_equal(t.state["params"]["actor"]["W"].numpy(), last.state["params"]["actor"]["W"])
-
-
-def test_with_averaging_off_learning_leaves_the_last_weights():
-    t = averaging_trainer(False)
-    for _ in range(20):
-        t.learn_step()
-    assert torch.equal(t.write_back().actor.W, t.state["params"]["actor"]["W"])
-    assert "actor_avg" not in t.state
 
 
 @pytest.mark.parametrize("value", ["zero", "Bump"])

@@ -51,7 +51,6 @@ def make_trainer(case: str, dtype=torch.float64, compile=False, seed=SEED, block
         "failure_cost": 10.0,
         "actor_explore": 0.0,
         "actor_update_on_failure": True,
-        "actor_average": False,  # the frozen weights are the last ones, as the references'
         **kw,
     }  # the references' rule
     sizes = {"dim": 2, "state_dim": 4, "n_inputs": 1, "centers": 5, "span": 2.5, "hidden": 4}

@@ -43,12 +43,6 @@ default: ``actor_explore=0.05`` within ``actor_explore_s=30``, ``actor_update_on
   bootstrapped through the state reached (the transition is real; only the next start is new). The
   paper learns one trial of 30 s; a learner that holds its first start early then sees no other, and
   its law is tested from ten fresh ones (docs/suite.md measures it).
-- ``actor_average`` (the default): the controller that learning leaves, which is frozen, evaluated
-  and checkpointed, takes the action model's weights averaged over the trial under way (every step
-  since the last failure, Polyak-Ruppert averaging), not the last ones; learning itself acts with
-  the last ones. The paper freezes whatever 30 s leave. A learner whose law holds its trial keeps
-  moving it along the critic's slope, towards the edge of what holds from other starts; the average
-  lags that drift (docs/suite.md: on the Furuta pendulum 0.930 to 0.953 after 30 s, seed 0).
 - ``noise``: actuator and sensor noise (``slvsc_torch/noise.py``, Si and Wang's conditions): the
   controller acts on and learns from the sensors' reading, the plant steps with the delivered force,
   failure reads the true state.
@@ -104,10 +98,6 @@ class ADHDPSettings:
     # with no failure (the Bellman target bootstraps through the state reached); None: only failures
     # restart. The paper is silent (it learns one 30-s trial); see the module docstring
     restart_s: float | None = None
-    # the controller that learning leaves (frozen, checkpointed) takes the action model's weights
-    # averaged over the trial under way (since the last failure) instead of the last ones; the paper
-    # is silent (see the module docstring)
-    actor_average: bool = True
     critic_init_std: float = 0.1  # weights start ~ N(0, init_std^2) (build_controller)
     actor_init_std: float = 0.1
     noise: Noise = Noise()  # actuator and sensor noise (slvsc_torch/noise.py); none by default
@@ -218,16 +208,7 @@ class ADHDP(LearningRule):
                 for k, v in self.controller.parameters_dict().items()
             },
         }
-        if st.actor_average and self.controller.actor is not None:
-            state["actor_avg"] = {k: p.clone() for k, p in state["params"]["actor"].items()}
-            state["avg_n"] = torch.ones(n, dtype=torch.long, device=self.device)
         return state
-
-    def frozen_params(self, state: State) -> dict:
-        """With ``actor_average``, the action model's weights averaged over the trial under way."""
-        if "actor_avg" not in state:
-            return state["params"]
-        return {**state["params"], "actor": state["actor_avg"]}
 
     def fresh_states(self, seed: torch.Tensor, counter: torch.Tensor, ids: torch.Tensor) -> torch.Tensor:
         """Start (and restart) states, uniform in ``init_half_width``, drawn for (learner, counter)."""
@@ -290,11 +271,6 @@ class ADHDP(LearningRule):
             lasted = (state["trial_steps"] + 1).double() * self.plant.tau
             restart = failed | (lasted >= state["hyper"]["restart_s"] - 0.5 * self.plant.tau)
         new["trial_steps"] = torch.where(restart, 0, state["trial_steps"] + 1)
-        if "actor_avg" in state:  # the mean of the action model's weights since the last failure
-            n_avg = torch.where(failed, 1, state["avg_n"] + 1)  # a failure starts the mean afresh
-            pa, step_in = new["params"]["actor"], lambda a: _per_learner(n_avg, a).to(a.dtype)
-            new["actor_avg"] = {k: a + (pa[k] - a) / step_in(a) for k, a in state["actor_avg"].items()}
-            new["avg_n"] = n_avg
         if self.eager and not bool(restart.any()):
             new["x"] = x_next
         else:

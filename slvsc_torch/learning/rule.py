@@ -47,8 +47,6 @@ class State(TypedDict, total=False):
     diverged: torch.Tensor  # (N,) bool: weights held after a non-finite update
     params: dict[str, dict[str, torch.Tensor]]  # {"critic": ..., "actor": ...} (and a rule's own)
     reinits: torch.Tensor  # rule=si_wang (learning/si_wang.py): (N,) weight redraws so far
-    actor_avg: dict[str, torch.Tensor]  # actor.average: the action model's mean over the trial under way
-    avg_n: torch.Tensor  # (N,) steps in that mean
 
 
 class LearningRule(ABC):
@@ -71,8 +69,3 @@ class LearningRule(ABC):
         """The state one sampling step on (a pure function: no tensor changed in place) and the step's
         record (``x`` reached, ``s``, ``U``, ``u``, ``failed``, ``J``, ``e_c``, ``e_a``: per learner,
         learners first)."""
-
-    def frozen_params(self, state: State) -> dict[str, dict[str, torch.Tensor]]:
-        """The weights of the controller that learning leaves (frozen, evaluated, checkpointed): the
-        last ones unless the rule keeps something better."""
-        return state["params"]

@@ -199,11 +199,10 @@ class Trainer:
 
     def write_back(self):
         """Copy the learned weights into ``controller`` (for freezing, evaluation and checkpoints)."""
-        frozen = self.rule.frozen_params(self.state)
         with torch.no_grad():
             for kind, module in (("critic", self.controller.critic), ("actor", self.controller.actor)):
                 for name, p in ({} if module is None else dict(module.named_parameters())).items():
-                    p.copy_(frozen[kind][name])
+                    p.copy_(self.state["params"][kind][name])
         return self.controller
 
     def state_dict(self) -> dict:
@@ -226,8 +225,5 @@ class Trainer:
             state = {**state, "plant": self.state["plant"]}  # joined the state: the config's plant
         if "ids" not in state:  # saved before the learners' numbers joined the state: 0 to N - 1
             state = {**state, "ids": self.state["ids"]}
-        if "actor_avg" in self.state and "actor_avg" not in state:  # saved before actor.average: the
-            n = self.state["avg_n"]  # mean starts at the saved weights
-            state = {**state, "actor_avg": dict(state["params"]["actor"]), "avg_n": torch.ones_like(n)}
         self.state = move(self.state, state, "state")
         self.write_back()
