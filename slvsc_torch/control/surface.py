@@ -87,14 +87,14 @@ def bump_acceleration(plant) -> torch.Tensor:
 
 def decoupling_law(plant, delta: Sequence[float]) -> torch.Tensor | None:
     """The surface action model's weights ``Wa`` (shape ``(m, n)``, each row of unit norm) of the
-    bump test's decoupling law, or None where the plant has fewer actuators than coordinates.
+    bump test's decoupling law, or None unless the plant has as many actuators as coordinates.
 
     In ``z = s / delta`` one step of input moves ``z' = G_z u`` with ``G_z = diag(1 / delta) G``
     (``bump_response``). Where ``G_z`` is square and invertible (a fully actuated plant), the law
     ``u = F sign(Wa z)`` with ``Wa = -G_z^-1`` makes ``w = G_z^-1 z`` move as ``w_i' = -sign(w_i)``
     (``G`` is per full force; the drift aside): each ``w_i`` slides to 0 on its own, so ``s`` reaches
     the box. An underactuated plant (m < n) has no such law, and its action model starts at the random
-    draw.
+    draw (so does an overactuated one, m > n, which has many).
     """
     G = bump_response(plant)
     n, m = G.shape
