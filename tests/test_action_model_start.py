@@ -30,11 +30,11 @@ def arm_config(**overrides) -> dict:
 def test_the_decoupling_law_inverts_the_bump_response_in_the_scaled_surface_variables():
     # one step from rest: q' = tau D(0)^-1 F u, so G = D^-1 diag(F); in z = s / delta, G_z =
     # diag(1/delta) D^-1 diag(F), and -G_z^-1 = -diag(1/F) D diag(delta), each row of unit norm
-    delta = [2.0, 6.0]
+    delta = [2.1, 6.3]  # not float32 numbers: the law is computed in float64
     D = spong_mass_matrix(1.0, 1.0, 1.0, 0.5, 0.5, 1 / 12, 1 / 12, 0.0)
     W = -np.diag(1 / np.array([4.0, 2.0])) @ D @ np.diag(delta)
     W /= np.linalg.norm(W, axis=1, keepdims=True)
-    np.testing.assert_allclose(decoupling_law(HorizontalArm(), delta).numpy(), W, rtol=1e-9)
+    np.testing.assert_allclose(decoupling_law(HorizontalArm(), delta).numpy(), W, rtol=1e-12)
 
 
 def test_an_underactuated_plant_has_no_decoupling_law_and_its_action_model_starts_at_the_random_draw():
