@@ -57,7 +57,8 @@ def test_on_a_fully_actuated_plant_every_learner_starts_at_the_law_scaled_as_a_r
 
 def test_the_decoupling_law_holds_the_horizontal_arm_with_learning_off_where_random_draws_do_not(tmp_path):
     # the claim of control/surface.py's decoupling_law: each w_i slides to 0, so the arm settles in
-    # its band from every start; random directions of Wa hold it from 0.145 of the starts (docs/suite.md)
+    # its band from every start; a random direction of Wa holds every start in 0.145 of the learners
+    # (seed 100, 256 learners, docs/suite.md)
     def success(start):
         data = arm_config(**{"actor.start": start})
         data.update(learners=16, learning=False, compile="never", seed=100)
