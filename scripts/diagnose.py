@@ -224,8 +224,8 @@ def main(argv=None) -> int:
         elif args.what == "checkpoint":
             e = args.edges
             if not e or e[0] < 0 or any(b <= a for a, b in zip(e, e[1:], strict=False)):
-                raise ConfigError(f"--edges {args.edges} is not allowed; give increasing numbers from 0")
-            from_checkpoint(args.path, args.edges)
+                raise ConfigError(f"--edges {e} is not allowed; give increasing numbers from 0")
+            from_checkpoint(args.path, e)
         elif args.what == "long":
             long_run(args.seconds, args.window, args.overrides)
         else:

@@ -311,7 +311,8 @@ def build_controller(
             law = actor_start(cfg, plant, actor)
             if law is not None:
                 with torch.no_grad():
-                    getattr(actor, actor.law).copy_(law.to(getattr(actor, actor.law)))
+                    W = getattr(actor, actor.law)
+                    W.copy_(law.to(W))
     output_map = OutputMap(list(plant.input_limits), a.output, a.gradient)
     c0, delta = resolve_surface(cfg)  # a validated config's are filled already
     ctrl = SelfLearningController(critic, actor, output_map, c0, delta)
