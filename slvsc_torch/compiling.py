@@ -46,6 +46,7 @@ import os
 import sys
 import tempfile
 import types
+import warnings
 from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from pathlib import Path
@@ -374,8 +375,10 @@ def _compile(gm: torch.fx.GraphModule, inputs: list) -> tuple[Callable, str | No
         run = _load_package(package, sha256)
         if run is not None:
             return run, graph, sha256
-    program = torch.export.export(aten, tuple(inputs), strict=False).run_decompositions()
-    with tempfile.TemporaryDirectory(prefix="slvsc_step_") as folder:
+    with warnings.catch_warnings(), tempfile.TemporaryDirectory(prefix="slvsc_step_") as folder:
+        # torch 2.13's export warns, through typing_extensions, of its own deprecated LeafSpec check
+        warnings.filterwarnings("ignore", message=".*LeafSpec.* is deprecated", category=FutureWarning)
+        program = torch.export.export(aten, tuple(inputs), strict=False).run_decompositions()
         built = Path(folder) / "step.pt2"
         torch._inductor.aoti_compile_and_package(
             program, package_path=str(built), inductor_configs=dict(OPTIONS)
