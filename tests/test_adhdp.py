@@ -314,6 +314,41 @@ def test_default_exploration_limit_is_the_papers_30_s_so_a_30_s_run_flips_all_al
         torch.testing.assert_close(rec["u"], -own if flipped else own, rtol=0, atol=0)
 
 
+@pytest.mark.parametrize("trial_s", [29.98, 30.0])
+def test_once_a_trials_flips_stop_the_action_model_moves_only_where_the_critic_prefers_the_other_force(
+    trial_s,
+):
+    """After ``actor_explore_s`` (30 s) of a trial, Eq. (18) is kept only where ``J(x, -u) < J(x, u)``,
+    which for this critic (``J = Wc . [psi, psi u / F]``) is ``(Wc[K:] . psi) u > 0``, by hand; the
+    other learners' action models stay where they were. Before 30 s every learner takes Eq. (18)."""
+
+    def make():  # learner 0's critic scores the forces the other way round
+        ctrl = linear_surface_controller()
+        with torch.no_grad():
+            ctrl.critic.W[0, CENTERS**2 :] *= -1
+        return ctrl
+
+    ctrl = make()
+    rule = rule_for(ctrl, actor_explore=1e-12)  # flips that never happen, so the transitions are fixed
+    x, u, x_next, U, failed = transitions()
+    Wa0 = ctrl.actor.W.detach().numpy()[:, 0, :].copy()
+    state = rule.init_state()
+    state["trial_steps"] = torch.full_like(state["trial_steps"], round(trial_s / CartPole().tau))
+    out = rule.update(state, x, u, x_next, U, failed)
+    full = rule_for(make()).update(rule.init_state(), x, u, x_next, U, failed)  # Eq. (18) as written
+    K, kept = CENTERS**2, []
+    for i in range(3):
+        psi, z = hand_psi(X[i]), hand_z(X[i])
+        Wc1 = out["params"]["critic"]["W"][i].numpy()  # Eq. (16), checked by hand above
+        u_a = F if Wa0[i] @ z >= 0 else -F
+        prefers_other = (Wc1[K:] @ psi) * u_a > 0  # J(x, u) - J(x, -u) = 2 (Wc[K:] . psi) u / F
+        kept.append(prefers_other or trial_s < 30.0)
+        want = full["params"]["actor"]["W"][i, 0].numpy() if kept[-1] else Wa0[i]
+        np.testing.assert_allclose(out["params"]["actor"]["W"][i, 0].numpy(), want, rtol=1e-12, atol=1e-15)
+        assert np.abs(full["params"]["actor"]["W"][i, 0].numpy() - Wa0[i]).max() > 1e-6  # Eq. (18) moves it
+    assert trial_s < 30.0 or 0 < sum(kept) < 3  # both kinds of learner were checked
+
+
 def test_a_trial_that_lasts_restart_s_starts_again_from_the_box_without_a_failure():
     """``restart_s``: after ``restart_s / tau`` steps (3 here) with no failure, the learner's plant is
     at a fresh start (the one a failure at that step would draw), ``trial_steps`` is 0 again, no

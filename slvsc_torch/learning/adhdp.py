@@ -33,6 +33,11 @@ default: ``actor_explore=0.05`` within ``actor_explore_s=30``, ``actor_update_on
   do not flip at all. The default, 30 s, is the paper's learning time, so a 30-s run flips as if
   there were no limit, while a learner that goes on learning long after a trial holds stops
   flipping in it (without the limit no learner held 600,000 steps; docs/literature.md measures it).
+  Once a trial's flips have stopped, the action model follows Eq. (18) only where the critic prefers
+  the other force (per actuator, ``J(x, -u_i) < J(x, u)``, a perceptron's rule): the paper is silent
+  on how updates stop once a law holds, and Eq. (18) as written keeps moving a law that holds
+  towards the stability edge (docs/suite.md measures it on the Furuta pendulum). A 30-s run never
+  reaches that phase.
 - ``actor_update_on_failure=False`` (the default): the action model is not updated on the step that
   fails. The paper is silent; updating there (the literal reading) makes the action model follow a
   critic whose ``u`` dependence at the pre-failure state was just raised for the applied force, i.e.
@@ -91,7 +96,7 @@ class ADHDPSettings:
     critic_cycles: int = 1  # critic updates per sampling step, on the same transition
     actor_cycles: int = 1
     actor_explore: float = 0.05  # probability of flipping an applied force, while learning
-    actor_explore_s: float | None = 30.0  # flips only in each trial's first this many seconds (None: all)
+    actor_explore_s: float | None = 30.0  # flips only in a trial's first this many s, then greedy Eq. (18)
     actor_update_on_failure: bool = False  # also update the action model on the step that fails
     failure_cost: float | None = 10.0  # Bellman target of a failed step; None: bootstrap (paper silent)
     # a learning trial that has lasted this long restarts from the start box, as a failure does but
@@ -302,8 +307,11 @@ class ADHDP(LearningRule):
         )
         e_a = torch.zeros_like(e_c)
         if self.controller.actor is not None:
+            settled = None
+            if self.settings.actor_explore > 0.0 and "actor_explore_s" in h:  # flips have stopped
+                settled = state["trial_steps"].double() * self.plant.tau >= h["actor_explore_s"]
             pa, diverged, e_a = self._actor_cycles(
-                state, pa, diverged, failed, lambda pa: self._actor_loss(pa, pc, batch[0])
+                state, pa, diverged, failed, lambda pa: self._actor_loss(pa, pc, batch[0], settled)
             )
         return {
             "params": {"critic": pc, "actor": pa},
@@ -384,12 +392,29 @@ class ADHDP(LearningRule):
         e_c = J - target
         return 0.5 * (e_c**2).mean(1).sum(), (J.detach(), e_c.detach())
 
-    def _actor_loss(self, pa, pc, x):
+    def _actor_loss(self, pa, pc, x, settled=None):
         """``sum over learners of mean_batch E_a``, ``E_a = e_a^2 / 2`` with ``e_a = J(x, u(x))``
-        (Eq. 17); aux: ``J``."""
-        params = {"critic": pc, "actor": pa}
-        J_a = self.controller.J(x, self.controller.action(x, params), params)
+        (Eq. 17); aux: ``J``. Where ``settled`` (N,) is set, actuator ``i``'s gradient path is kept
+        only where the critic prefers its other force, ``J(x, u with u_i -> -u_i) < J(x, u)``: the
+        greedy (perceptron) reading of Eq. (18) for a trial whose flips have stopped."""
+        ctrl, params = self.controller, {"critic": pc, "actor": pa}
+        u = ctrl.action(x, params)
+        if settled is not None:
+            u = torch.where(
+                self._prefers_other(x, u.detach(), params) | ~settled.view(-1, 1, 1), u, u.detach()
+            )
+        J_a = ctrl.J(x, u, params)
         return (0.5 * J_a**2).mean(1).sum(), J_a.detach()
+
+    def _prefers_other(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:
+        """``(N, *batch, m)``: whether the critic scores actuator ``i``'s other force below ``u``'s."""
+        with torch.no_grad():
+            J = self.controller.J(x, u, params)
+            m = u.shape[-1]
+            other = torch.eye(m, dtype=torch.bool, device=u.device)
+            return torch.stack(
+                [self.controller.J(x, torch.where(other[i], -u, u), params) < J for i in range(m)], -1
+            )
 
     @staticmethod
     def _sgd(params, grads, lr, diverged, hold=None):
