@@ -95,13 +95,18 @@ def test_the_engine_gives_the_reference_numbers(case, reference):
         torch.testing.assert_close(w, ref["weights"][name].view(w.shape), rtol=1e-9, atol=1e-11, msg=name)
 
 
+# the default's flips, in each trial's first 10 steps, and its greedy action-model updates after them
+FLIPS = {"actor_explore": 0.2, "actor_explore_s": 10 * CartPole().tau}
+
+
 # each case compiles its own graph (about 45 s from a cold inductor cache on 2 cores): the MLP is slow
 @pytest.mark.parametrize("case", ["linear-surface", pytest.param("mlp-mlp", marks=pytest.mark.slow)])
 def test_the_compiled_step_computes_what_the_eager_step_computes(case):
     # the compiled one steps its 6 learners in two blocks of 3 (one graph)
-    eager, compiled = make_trainer(case), make_trainer(case, compile=True, block=3)
+    eager, compiled = make_trainer(case, **FLIPS), make_trainer(case, compile=True, block=3, **FLIPS)
     a, b = run(eager), run(compiled)
     assert compiled.compile_s > 0
+    assert (eager.state["trial_steps"] >= 10).any()  # a trial reached its greedy phase
     assert torch.equal(a["failed"], b["failed"])
     for key in ("J", "e_c", "e_a"):
         torch.testing.assert_close(b[key], a[key], rtol=1e-9, atol=1e-11, msg=key)
@@ -114,7 +119,8 @@ def test_one_compiled_call_of_k_steps_computes_k_eager_steps():
     """``learn_steps(k)`` loops inside the compiled graph: any split of a run into calls gives the
     eager step's states, learner 0's trajectory and each call's last record (the graph of the test
     above, blocks of 3 learners: no compile of its own)."""
-    eager, compiled = make_trainer("linear-surface"), make_trainer("linear-surface", compile=True, block=3)
+    eager = make_trainer("linear-surface", **FLIPS)
+    compiled = make_trainer("linear-surface", compile=True, block=3, **FLIPS)
     done = 0
     for k in (7, 1, 13, 0, 39):
         rows, rec = compiled.learn_steps(k)
