@@ -102,7 +102,7 @@ class ActorConfig:
     start: str = "bump"
     cycles: int = RULE.actor_cycles  # action-model updates per sampling step, on the same transition
     explore: float = RULE.actor_explore  # probability of flipping an applied force, during learning only
-    explore_s: float | None = RULE.actor_explore_s  # flips in a trial's first this many s (null: all)
+    explore_s: float | None = RULE.actor_explore_s  # flips this long into a trial, then greedy (null: all)
     update_on_failure: bool = RULE.actor_update_on_failure  # also update on the failing step (the paper's)
 
 
