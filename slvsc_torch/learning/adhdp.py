@@ -242,8 +242,8 @@ class ADHDP(LearningRule):
 
             def flip(u):
                 flipped = self._explore_draw(seed, step, ids, u) < explore.to(u.dtype)
-                if "actor_explore_s" in h:  # only early in the trial under way
-                    early = state["trial_steps"].double() * self.plant.tau < h["actor_explore_s"]
+                early = self._exploring(state)
+                if early is not None:  # only early in the trial under way
                     flipped = flipped & early.unsqueeze(-1)
                 return torch.where(flipped, -u, u)
 
@@ -286,6 +286,13 @@ class ADHDP(LearningRule):
         """The critic's ``J(x, u)`` under ``params`` (a rule that feeds the critic more overrides it)."""
         return self.controller.J(x, u, params)
 
+    def _exploring(self, state: State) -> torch.Tensor | None:
+        """``(N,)``: whether the trial under way is still in its first ``actor_explore_s`` seconds,
+        where it flips; None without that limit (flips all along, no greedy phase)."""
+        if "actor_explore_s" not in state["hyper"]:
+            return None
+        return state["trial_steps"].double() * self.plant.tau < state["hyper"]["actor_explore_s"]
+
     def _explore_draw(
         self, seed: torch.Tensor, step: torch.Tensor, ids: torch.Tensor, u: torch.Tensor
     ) -> torch.Tensor:
@@ -307,9 +314,8 @@ class ADHDP(LearningRule):
         )
         e_a = torch.zeros_like(e_c)
         if self.controller.actor is not None:
-            settled = None
-            if self.settings.actor_explore > 0.0 and "actor_explore_s" in h:  # flips have stopped
-                settled = state["trial_steps"].double() * self.plant.tau >= h["actor_explore_s"]
+            early = self._exploring(state) if self.settings.actor_explore > 0.0 else None
+            settled = None if early is None else ~early  # the trial's flips have stopped
             pa, diverged, e_a = self._actor_cycles(
                 state, pa, diverged, failed, lambda pa: self._actor_loss(pa, pc, batch[0], settled)
             )
