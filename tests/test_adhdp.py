@@ -349,6 +349,41 @@ def test_once_a_trials_flips_stop_the_action_model_moves_only_where_the_critic_p
     assert trial_s < 30.0 or 0 < sum(kept) < 3  # both kinds of learner were checked
 
 
+def test_with_two_actuators_each_keeps_eq_18_only_where_the_critic_prefers_its_own_other_force():
+    """Two actuators after 30 s of a trial: ``J(x, u) - J(x, u with u_i -> -u_i)`` is
+    ``2 (Wc_i . psi) u_i / F_i``, with ``Wc_i`` actuator ``i``'s block of the critic, by hand. Actuator
+    ``i``'s row of ``Wa`` takes Eq. (18)'s step where that is positive and stays where it is not (its
+    force reads its own row alone); each actuator's mask is its own."""
+    forces = [F, 4.0]
+
+    def make():
+        c, a = RBFCritic(3, 2, n_inputs=2, centers=CENTERS, span=SPAN), SurfaceActor(3, 2, n_inputs=2)
+        c.init_parameters(5, torch.arange(3), 100, 0.3)
+        a.init_parameters(5, torch.arange(3), 200, 0.3)
+        return SelfLearningController(c, a, OutputMap(forces), C0, list(DELTA)).double()
+
+    x, _, x_next, U, failed = transitions()
+    u = torch.tensor([[10.0, 4.0], [-10.0, 4.0], [10.0, -4.0]], dtype=torch.float64)
+    ctrl = make()
+    rule = rule_for(ctrl, actor_explore=1e-12)
+    Wa0 = ctrl.actor.W.detach().numpy().copy()
+    state = rule.init_state()
+    state["trial_steps"] = torch.full_like(state["trial_steps"], round(31.0 / CartPole().tau))
+    out = rule.update(state, x, u, x_next, U, failed)
+    full = rule_for(make()).update(rule.init_state(), x, u, x_next, U, failed)  # Eq. (18) as written
+    K, kept = CENTERS**2, []
+    for n in range(3):
+        psi, z = hand_psi(X[n]), hand_z(X[n])
+        Wc1 = out["params"]["critic"]["W"][n].numpy()
+        for i in range(2):
+            u_i = forces[i] if Wa0[n, i] @ z >= 0 else -forces[i]
+            kept.append((Wc1[(1 + i) * K : (2 + i) * K] @ psi) * u_i > 0)
+            want = full["params"]["actor"]["W"][n, i].numpy() if kept[-1] else Wa0[n, i]
+            np.testing.assert_allclose(out["params"]["actor"]["W"][n, i].numpy(), want, rtol=1e-12, atol=1e-15)
+            assert np.abs(full["params"]["actor"]["W"][n, i].numpy() - Wa0[n, i]).max() > 1e-6
+    assert 0 < sum(kept) < 6  # both kinds of actuator were checked
+
+
 def test_a_trial_that_lasts_restart_s_starts_again_from_the_box_without_a_failure():
     """``restart_s``: after ``restart_s / tau`` steps (3 here) with no failure, the learner's plant is
     at a fresh start (the one a failure at that step would draw), ``trial_steps`` is 0 again, no
