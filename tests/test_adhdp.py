@@ -349,6 +349,32 @@ def test_once_a_trials_flips_stop_the_action_model_moves_only_where_the_critic_p
     assert trial_s < 30.0 or 0 < sum(kept) < 3  # both kinds of learner were checked
 
 
+def test_without_flips_a_trial_past_actor_explore_s_still_takes_eq_18_as_written():
+    """``actor_explore=0`` (no flips): there is no greedy phase, so 31 s into a trial the update is
+    Eq. (18) as written, the one with no time limit at all; with flips (of probability ``1e-12``) the
+    same transitions take the greedy update, which differs for learner 0 (its critic reversed)."""
+
+    def make():
+        ctrl = linear_surface_controller()
+        with torch.no_grad():
+            ctrl.critic.W[0, CENTERS**2 :] *= -1
+        return ctrl
+
+    x, u, x_next, U, failed = transitions()
+    out = {}
+    for name, settings in {
+        "no flips": {"actor_explore": 0.0, "actor_explore_s": 30.0},
+        "no limit": {"actor_explore": 0.0, "actor_explore_s": None},
+        "flips": {"actor_explore": 1e-12, "actor_explore_s": 30.0},
+    }.items():
+        rule = rule_for(make(), **settings)
+        state = rule.init_state()
+        state["trial_steps"] = torch.full_like(state["trial_steps"], round(31.0 / CartPole().tau))
+        out[name] = rule.update(state, x, u, x_next, U, failed)["params"]["actor"]["W"]
+    assert torch.equal(out["no flips"], out["no limit"])
+    assert not torch.equal(out["flips"], out["no limit"])
+
+
 def test_with_two_actuators_each_keeps_eq_18_only_where_the_critic_prefers_its_own_other_force():
     """Two actuators after 30 s of a trial: ``J(x, u) - J(x, u with u_i -> -u_i)`` is
     ``2 (Wc_i . psi) u_i / F_i``, with ``Wc_i`` actuator ``i``'s block of the critic, by hand. Actuator
