@@ -404,9 +404,9 @@ def test_with_two_actuators_each_keeps_eq_18_only_where_the_critic_prefers_its_o
         for i in range(2):
             u_i = forces[i] if Wa0[n, i] @ z >= 0 else -forces[i]
             kept.append((Wc1[(1 + i) * K : (2 + i) * K] @ psi) * u_i > 0)
-            want = full["params"]["actor"]["W"][n, i].numpy() if kept[-1] else Wa0[n, i]
-            np.testing.assert_allclose(out["params"]["actor"]["W"][n, i].numpy(), want, rtol=1e-12, atol=1e-15)
-            assert np.abs(full["params"]["actor"]["W"][n, i].numpy() - Wa0[n, i]).max() > 1e-6
+            got, eq18 = out["params"]["actor"]["W"][n, i].numpy(), full["params"]["actor"]["W"][n, i].numpy()
+            np.testing.assert_allclose(got, eq18 if kept[-1] else Wa0[n, i], rtol=1e-12, atol=1e-15)
+            assert np.abs(eq18 - Wa0[n, i]).max() > 1e-6
     assert 0 < sum(kept) < 6  # both kinds of actuator were checked
 
 
