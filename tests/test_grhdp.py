@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import torch
 
+from slvsc_torch import noise
 from slvsc_torch.build import build_controller, build_plant, build_rule, build_trainer, compose
 from slvsc_torch.errors import ConfigError
 from slvsc_torch.learning import grhdp
@@ -36,16 +37,19 @@ def step_size(lfts):
 
 
 def oracle_step(wc1, wc2, wa1, wa2, wr1, wr2, state, Jprev, lfts, Nc=80, Na=100, Nr=50, Tc=0.05, Ta=0.005,
-                Tr=0.05, continuous=False):  # fmt: skip
+                Tr=0.05, continuous=False, sensed=None, gain=1.0):  # fmt: skip
     """One sampling step of one learner from the paper's equations: ``wc1`` (6 inputs [z, s, v], 6),
     ``wc2`` (6,), ``wa1`` (4, 6), ``wa2`` (6,), ``wr1`` (5 inputs [z, v], 6), ``wr2`` (6,);
-    ``continuous``: the force ``MAG v`` (their triple link's voltage), not ``MAG sign(v)``."""
+    ``continuous``: the force ``MAG v`` (their triple link's voltage), not ``MAG sign(v)``. With noise,
+    ``sensed = (y, read)``: the reading the step acts on and the function that reads the next state;
+    ``gain``: the actuator's factor on the force."""
     wc1, wc2, wa1, wa2, wr1, wr2 = (w.copy() for w in (wc1, wc2, wa1, wa2, wr1, wr2))
     hid = wc2.size
-    inputs = state / NF
+    y, read = sensed if sensed is not None else (state, lambda x: x)
+    inputs = y / NF
     v = bsig(bsig(inputs @ wa1) @ wa2)
-    newSt = rk4(state, MAG * v if continuous else MAG * (1.0 if v >= 0 else -1.0))
-    inputs = newSt / NF
+    newSt = rk4(state, gain * (MAG * v if continuous else MAG * (1.0 if v >= 0 else -1.0)))
+    inputs = read(newSt) / NF
 
     def reference(v):
         h = bsig(np.append(inputs, v) @ wr1)
@@ -180,6 +184,61 @@ def test_one_step_of_the_rule_is_the_papers_equations_computed_by_hand(scale, ou
             assert int(new["trial_steps"][i]) == case[2]
         seen = [a + b for a, b in zip(seen, want["cycles"], strict=True)]
     assert seen_failure and min(seen) > 0  # the cases reach a failure and all three inner loops
+
+
+def test_with_noise_the_networks_read_the_sensors_and_the_plant_gets_the_noisy_force():
+    """Sensors and actuator at 10%, 40 steps into the run: the step acts on the reading of ``x`` at
+    its own counter, learns from the reading of the next state at the next counter, and the plant
+    steps with ``F sign(v) (1 + e)``; the draws are ``slvsc_torch.noise``'s (tested on their own).
+    The trial's step counts 4 and 9 sit on the schedule's steps, and the run's step counter moves on
+    by one."""
+    cases = [(c[0], c[1], lfts) for c, lfts in zip(CASES, [4, 9, 25, 30, 31], strict=True)]
+    W = weights(len(cases))
+    rule = make_rule(len(cases), "noise.sensor_uniform=0.1", "noise.actuator_uniform=0.1", "seed=3")
+    state = rule.init_state()
+    step = 40
+    state["step"] = torch.tensor(step)
+    state["params"] = {k: {name: torch.from_numpy(w) for name, w in v.items()} for k, v in W.items()}
+    state["x"] = torch.tensor([c[0] for c in cases], dtype=torch.float64)
+    state["J_prev"] = torch.tensor([c[1] for c in cases], dtype=torch.float64)
+    state["trial_steps"] = torch.tensor([c[2] - 1 for c in cases])
+    new, rec = rule.step(state)
+    level = {"sensor_uniform": 0.1, "actuator_uniform": 0.1}
+    seed, ids = torch.tensor(3), torch.arange(len(cases))
+
+    def at(counter):
+        return torch.full_like(ids, counter)
+
+    y = noise.measure(state["x"], level, seed, ids, at(step)).numpy()
+    gain = noise.actuate(torch.ones(len(cases), 1, dtype=torch.float64), level, seed, ids, at(step))
+    assert not np.allclose(y, state["x"].numpy()) and not torch.allclose(gain, torch.ones_like(gain))
+    for i, case in enumerate(cases):
+
+        def read(x, i=i):
+            x = torch.as_tensor(x, dtype=torch.float64).expand(len(cases), -1)
+            return noise.measure(x, level, seed, ids, at(step + 1))[i].numpy()
+
+        want = oracle_of(W, i, case, sensed=(y[i], read), gain=float(gain[i, 0]))
+        assert_matches(new, rec, want, i)
+    assert int(new["step"]) == step + 1
+    assert {"J", "e_c", "e_a", "e_f"} <= set(rec)
+
+
+@pytest.mark.parametrize(
+    ("field", "lo", "hi"),
+    [("lr_every", 1, 10**6), ("critic_cycles", 0, 10**4), ("actor_cycles", 0, 10**4),
+     ("reference_cycles", 0, 10**4), ("reference_hidden", 1, 1000), ("redraw_history", 2, 100),
+     ("redraw_diff", 0, 10**9), ("redraw_count", 0, 99)],
+)  # fmt: skip
+def test_each_count_takes_the_ends_of_its_range_and_refuses_one_past_them(field, lo, hi):
+    """Both ends of each count's range allowed, one beyond each refused, in a line that names
+    ``rule.<field>``; ``redraw_count`` at most the 99 adjacent pairs of the longest history (100)."""
+    beside = {"redraw_history": 100} if field == "redraw_count" else {}
+    for ok in (lo, hi):
+        GrHDPSettings(**{field: ok, **beside}).check()
+    for bad in (lo - 1, hi + 1):
+        with pytest.raises(ConfigError, match=f"rule.{field}"):
+            GrHDPSettings(**{field: bad, **beside}).check()
 
 
 def test_the_caps_count_cycles_and_the_thresholds_end_them():

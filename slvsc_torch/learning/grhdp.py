@@ -123,7 +123,7 @@ class GrHDPSettings:
             ("lr_initial", "lr_floor", "critic_stop", "actor_stop", "reference_stop", "init_range"),
             (("lr_every", 1, 10**6), ("critic_cycles", 0, 10**4), ("actor_cycles", 0, 10**4),
              ("reference_cycles", 0, 10**4), ("reference_hidden", 1, 1000), ("redraw_history", 2, 100),
-             ("redraw_diff", 0, 10**9), ("redraw_count", 0, 10**4)),
+             ("redraw_diff", 0, 10**9), ("redraw_count", 0, 99)),
         )  # fmt: skip
 
 

@@ -95,7 +95,7 @@ class SiWangSettings:
             self,
             ("lr_initial", "lr_floor", "critic_stop", "actor_stop", "init_range", "rescale"),
             (("lr_every", 1, 10**6), ("critic_cycles", 0, 10**4), ("actor_cycles", 0, 10**4),
-             ("redraw_history", 2, 100), ("redraw_diff", 0, 10**9), ("redraw_count", 1, 10**4)),
+             ("redraw_history", 2, 100), ("redraw_diff", 0, 10**9), ("redraw_count", 1, 99)),
         )  # fmt: skip
 
 
