@@ -220,8 +220,56 @@ def test_with_noise_the_networks_read_the_sensors_and_the_plant_gets_the_noisy_f
 
         want = oracle_of(W, i, case, sensed=(y[i], read), gain=float(gain[i, 0]))
         assert_matches(new, rec, want, i)
+        if want["failure"]:  # the next trial's J(t-1): the new weights at the reading of its start
+            start = read(new["x"][i].numpy())
+            assert float(new["J_prev"][i]) == pytest.approx(value_of(want, start), rel=1e-9, abs=1e-12)
+    assert bool(rec["failed"].any())
     assert int(new["step"]) == step + 1
     assert {"J", "e_c", "e_a", "e_f"} <= set(rec)
+
+
+def value_of(w, x):
+    """``J`` of the three networks ``w`` (the oracle's weights) at the state ``x``, in numpy."""
+    z = x / NF
+    v = bsig(bsig(z @ w["wa1"]) @ w["wa2"])
+    s = bsig(bsig(np.append(z, v) @ w["wr1"]) @ w["wr2"])
+    return bsig(np.concatenate([z, [s, v]]) @ w["wc1"]) @ w["wc2"]
+
+
+def test_a_run_starts_from_j_at_the_sensors_reading_of_its_start():
+    """With sensor noise, the first ``J(t-1)`` is the three networks' ``J`` at the reading of the
+    start, drawn at counter 0, not at the true start."""
+    rule = make_rule(4, "noise.sensor_uniform=0.1", "seed=5")
+    state = rule.init_state()
+    level = {"sensor_uniform": 0.1}
+    ids = torch.arange(4)
+    y = noise.measure(state["x"], level, torch.tensor(5), ids, torch.zeros_like(ids)).numpy()
+    P = {k: {n: w.numpy() for n, w in v.items()} for k, v in state["params"].items()}
+    for i in range(4):
+        c, a, r = P["critic"], P["actor"], P["reference"]
+        w = {"wc1": c["W1"][i].T, "wc2": c["w2"][i], "wa1": a["W1"][i].T, "wa2": a["w2"][i, 0],
+             "wr1": r["W1"][i].T, "wr2": r["w2"][i, 0]}  # fmt: skip
+        assert float(state["J_prev"][i]) == pytest.approx(value_of(w, y[i]), rel=1e-9, abs=1e-12)
+        assert value_of(w, y[i]) != pytest.approx(value_of(w, state["x"][i].numpy()), rel=1e-9, abs=1e-12)
+
+
+def test_a_step_with_learning_off_changes_no_weight_even_where_a_redraw_is_due():
+    """``learn=False`` (the learning-off baseline): a failing learner whose last trials are stuck keeps
+    all three networks, though ``rule.redraw_count=5`` would redraw them while learning."""
+    rule = make_rule(2, "rule.redraw_count=5")
+    state = rule.init_state()
+    state["x"] = torch.tensor(
+        [[0.5, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0]], dtype=torch.float64
+    )  # past 12 deg
+    state["history"] = torch.full_like(state["history"], 9)
+    state["trial_steps"] = torch.full_like(state["trial_steps"], 8)
+    frozen, rec = rule.step(state, learn=False)
+    learned, _ = rule.step(state)
+    assert bool(rec["failed"].all())
+    for kind in ("critic", "actor", "reference"):
+        for name, w in state["params"][kind].items():
+            assert torch.equal(frozen["params"][kind][name], w)
+    assert bool((learned["reinits"] > state["reinits"]).all())  # learning, the redraw was due
 
 
 @pytest.mark.parametrize(
@@ -383,6 +431,14 @@ def test_every_rule_setting_is_range_checked_at_compose_with_one_line_naming_it(
     with pytest.raises(ConfigError) as info:
         compose(["rule=grhdp", override])
     assert field in str(info.value) and "\n" not in str(info.value)
+
+
+def test_the_rule_refuses_a_plant_with_more_than_one_actuator_and_an_unknown_field_by_name():
+    scales = ["critic.model.scale=[1.0,1.0,1.0,1.0,1.0]", "actor.model.scale=[1.0,1.0,1.0,1.0]"]
+    with pytest.raises(ConfigError, match="rule=grhdp is written for one actuator"):
+        make_rule(1, "plant=two_link_arm", *scales)  # two torques
+    with pytest.raises(ConfigError, match=r"rule\.bogus'; rule=grhdp takes"):
+        compose(["rule=grhdp", "+rule.bogus=1"])
 
 
 def test_the_rule_refuses_models_that_are_not_its_networks():
