@@ -19,7 +19,7 @@ from slvsc_torch.build import build_controller, build_plant, build_rule, build_t
 from slvsc_torch.errors import ConfigError
 from slvsc_torch.learning import grhdp
 from slvsc_torch.learning.grhdp import GrHDPSettings
-from slvsc_torch.learning.si_wang import stepwise_rate
+from slvsc_torch.learning.si_wang import fresh_starts, stepwise_rate
 from tests.test_si_wang_rule import NF, bsig, rk4
 
 ALPHA, MAG = 0.95, 10.0
@@ -221,6 +221,8 @@ def test_with_noise_the_networks_read_the_sensors_and_the_plant_gets_the_noisy_f
         want = oracle_of(W, i, case, sensed=(y[i], read), gain=float(gain[i, 0]))
         assert_matches(new, rec, want, i)
         if want["failure"]:  # the next trial's J(t-1): the new weights at the reading of its start
+            drawn = fresh_starts(rule.init_half_width, seed, torch.tensor(step + 1), ids, torch.float64)
+            assert torch.equal(new["x"][i], drawn[i])  # a restart drawn in the run's dtype
             start = read(new["x"][i].numpy())
             assert float(new["J_prev"][i]) == pytest.approx(value_of(want, start), rel=1e-9, abs=1e-12)
     assert bool(rec["failed"].any())
@@ -442,7 +444,9 @@ def test_the_rule_refuses_a_plant_with_more_than_one_actuator_and_an_unknown_fie
 
 
 def test_the_rule_refuses_models_that_are_not_its_networks():
-    with pytest.raises(ConfigError, match="SiWangActor"):
+    with pytest.raises(ConfigError, match=r"SiWangActor \(conf/rule/grhdp\.yaml selects them\)"):
         make_rule(1, "actor=mlp")
-    with pytest.raises(ConfigError, match="scale"):
+    with pytest.raises(
+        ConfigError, match=r"takes one input scaling: .* \(got \[1\.0, 1\.0, 1\.0, 1\.0, 1\.0\] and"
+    ):
         make_rule(1, "critic.model.scale=[1.0,1.0,1.0,1.0,1.0]")
