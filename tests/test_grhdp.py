@@ -255,6 +255,24 @@ def test_a_run_starts_from_j_at_the_sensors_reading_of_its_start():
         assert value_of(w, y[i]) != pytest.approx(value_of(w, state["x"][i].numpy()), rel=1e-9, abs=1e-12)
 
 
+def test_a_learner_whose_next_state_is_not_finite_keeps_its_state_and_the_others_move_on():
+    """The plant's step gives learner 0 a non-finite state: that learner's next state is its last one,
+    and learner 1 steps as it would alone."""
+    rule = make_rule(2)
+    state = rule.init_state()
+    state["x"] = torch.tensor([[0.01, 0.0, math.inf, 0.0], [0.01, 0.0, 0.1, 0.0]], dtype=torch.float64)
+    _, rec = rule.step(state)
+    alone = make_rule(1)
+    one = alone.init_state()
+    one["x"], one["params"] = (
+        state["x"][1:],
+        {k: {n: w[1:] for n, w in v.items()} for k, v in state["params"].items()},
+    )
+    _, rec1 = alone.step(one)
+    assert torch.equal(rec["x"][0], state["x"][0])
+    assert torch.equal(rec["x"][1], rec1["x"][0]) and not torch.equal(rec1["x"][0], state["x"][1])
+
+
 def test_a_step_with_learning_off_changes_no_weight_even_where_a_redraw_is_due():
     """``learn=False`` (the learning-off baseline): a failing learner whose last trials are stuck keeps
     all three networks, though ``rule.redraw_count=5`` would redraw them while learning."""
