@@ -48,11 +48,20 @@ def hand_z(x) -> np.ndarray:
     return np.array([(C0 * x[0] + x[2]) / DELTA[0], (C0 * x[1] + x[3]) / DELTA[1]])
 
 
-def linear_surface_controller(n=3):
-    c, a = RBFCritic(n, 2, centers=CENTERS, span=SPAN), SurfaceActor(n, 2)
+def linear_surface_controller(n=3, forces=(F,)):
+    m = len(forces)
+    c, a = RBFCritic(n, 2, n_inputs=m, centers=CENTERS, span=SPAN), SurfaceActor(n, 2, n_inputs=m)
     c.init_parameters(5, torch.arange(n), 100, 0.3)
     a.init_parameters(5, torch.arange(n), 200, 0.3)
-    return SelfLearningController(c, a, OutputMap(F), C0, list(DELTA)).double()
+    return SelfLearningController(c, a, OutputMap(F if m == 1 else list(forces)), C0, list(DELTA)).double()
+
+
+def reversed_controller():
+    """``linear_surface_controller()`` with learner 0's critic scoring the forces the other way round."""
+    ctrl = linear_surface_controller()
+    with torch.no_grad():
+        ctrl.critic.W[0, CENTERS**2 :] *= -1
+    return ctrl
 
 
 def transitions():
@@ -322,20 +331,15 @@ def test_once_a_trials_flips_stop_the_action_model_moves_only_where_the_critic_p
     which for this critic (``J = Wc . [psi, psi u / F]``) is ``(Wc[K:] . psi) u > 0``, by hand; the
     other learners' action models stay where they were. Before 30 s every learner takes Eq. (18)."""
 
-    def make():  # learner 0's critic scores the forces the other way round
-        ctrl = linear_surface_controller()
-        with torch.no_grad():
-            ctrl.critic.W[0, CENTERS**2 :] *= -1
-        return ctrl
-
-    ctrl = make()
+    ctrl = reversed_controller()
     rule = rule_for(ctrl, actor_explore=1e-12)  # flips that never happen, so the transitions are fixed
     x, u, x_next, U, failed = transitions()
     Wa0 = ctrl.actor.W.detach().numpy()[:, 0, :].copy()
     state = rule.init_state()
     state["trial_steps"] = torch.full_like(state["trial_steps"], round(trial_s / CartPole().tau))
     out = rule.update(state, x, u, x_next, U, failed)
-    full = rule_for(make()).update(rule.init_state(), x, u, x_next, U, failed)  # Eq. (18) as written
+    # Eq. (18) as written
+    full = rule_for(reversed_controller()).update(rule.init_state(), x, u, x_next, U, failed)
     K, kept = CENTERS**2, []
     for i in range(3):
         psi, z = hand_psi(X[i]), hand_z(X[i])
@@ -354,12 +358,6 @@ def test_without_flips_a_trial_past_actor_explore_s_still_takes_eq_18_as_written
     Eq. (18) as written, the one with no time limit at all; with flips (of probability ``1e-12``) the
     same transitions take the greedy update, which differs for learner 0 (its critic reversed)."""
 
-    def make():
-        ctrl = linear_surface_controller()
-        with torch.no_grad():
-            ctrl.critic.W[0, CENTERS**2 :] *= -1
-        return ctrl
-
     x, u, x_next, U, failed = transitions()
     out = {}
     for name, settings in {
@@ -367,7 +365,7 @@ def test_without_flips_a_trial_past_actor_explore_s_still_takes_eq_18_as_written
         "no limit": {"actor_explore": 0.0, "actor_explore_s": None},
         "flips": {"actor_explore": 1e-12, "actor_explore_s": 30.0},
     }.items():
-        rule = rule_for(make(), **settings)
+        rule = rule_for(reversed_controller(), **settings)
         state = rule.init_state()
         state["trial_steps"] = torch.full_like(state["trial_steps"], round(31.0 / CartPole().tau))
         out[name] = rule.update(state, x, u, x_next, U, failed)["params"]["actor"]["W"]
@@ -382,21 +380,17 @@ def test_with_two_actuators_each_keeps_eq_18_only_where_the_critic_prefers_its_o
     force reads its own row alone); each actuator's mask is its own."""
     forces = [F, 4.0]
 
-    def make():
-        c, a = RBFCritic(3, 2, n_inputs=2, centers=CENTERS, span=SPAN), SurfaceActor(3, 2, n_inputs=2)
-        c.init_parameters(5, torch.arange(3), 100, 0.3)
-        a.init_parameters(5, torch.arange(3), 200, 0.3)
-        return SelfLearningController(c, a, OutputMap(forces), C0, list(DELTA)).double()
-
     x, _, x_next, U, failed = transitions()
     u = torch.tensor([[10.0, 4.0], [-10.0, 4.0], [10.0, -4.0]], dtype=torch.float64)
-    ctrl = make()
+    ctrl = linear_surface_controller(forces=forces)
     rule = rule_for(ctrl, actor_explore=1e-12)
     Wa0 = ctrl.actor.W.detach().numpy().copy()
     state = rule.init_state()
     state["trial_steps"] = torch.full_like(state["trial_steps"], round(31.0 / CartPole().tau))
     out = rule.update(state, x, u, x_next, U, failed)
-    full = rule_for(make()).update(rule.init_state(), x, u, x_next, U, failed)  # Eq. (18) as written
+    full = rule_for(linear_surface_controller(forces=forces)).update(
+        rule.init_state(), x, u, x_next, U, failed
+    )  # Eq. (18) as written
     K, kept = CENTERS**2, []
     for n in range(3):
         psi, z = hand_psi(X[n]), hand_z(X[n])

@@ -133,8 +133,10 @@ def weights(n, seed=7, scale=1.0):
     }
 
 
-def run_cases(rule, W, cases):
+def run_cases(rule, W, cases, step=0):
+    """One step of ``rule`` from the ``cases``' states with the weights ``W``, ``step`` steps into the run."""
     state = rule.init_state()
+    state["step"] = torch.tensor(step)
     state["params"] = {k: {name: torch.from_numpy(w) for name, w in v.items()} for k, v in W.items()}
     state["x"] = torch.tensor([c[0] for c in cases], dtype=torch.float64)
     state["J_prev"] = torch.tensor([c[1] for c in cases], dtype=torch.float64)
@@ -142,11 +144,16 @@ def run_cases(rule, W, cases):
     return rule.step(state)
 
 
+def oracle_weights(W, i):
+    """Learner ``i``'s weights of ``W`` (the library's layout) as the oracle names and lays them out."""
+    c, a, r = W["critic"], W["actor"], W["reference"]
+    return {"wc1": c["W1"][i].T, "wc2": c["w2"][i], "wa1": a["W1"][i].T, "wa2": a["w2"][i, 0],
+            "wr1": r["W1"][i].T, "wr2": r["w2"][i, 0]}  # fmt: skip
+
+
 def oracle_of(W, i, case, **kw):
     x, J_prev, lfts = case
-    c, a, r = W["critic"], W["actor"], W["reference"]
-    return oracle_step(c["W1"][i].T, c["w2"][i], a["W1"][i].T, a["w2"][i, 0], r["W1"][i].T, r["w2"][i, 0],
-                       np.array(x), J_prev, lfts, **kw)  # fmt: skip
+    return oracle_step(**oracle_weights(W, i), state=np.array(x), Jprev=J_prev, lfts=lfts, **kw)
 
 
 def assert_matches(new, rec, want, i):
@@ -195,23 +202,18 @@ def test_with_noise_the_networks_read_the_sensors_and_the_plant_gets_the_noisy_f
     cases = [(c[0], c[1], lfts) for c, lfts in zip(CASES, [4, 9, 25, 30, 31], strict=True)]
     W = weights(len(cases))
     rule = make_rule(len(cases), "noise.sensor_uniform=0.1", "noise.actuator_uniform=0.1", "seed=3")
-    state = rule.init_state()
     step = 40
-    state["step"] = torch.tensor(step)
-    state["params"] = {k: {name: torch.from_numpy(w) for name, w in v.items()} for k, v in W.items()}
-    state["x"] = torch.tensor([c[0] for c in cases], dtype=torch.float64)
-    state["J_prev"] = torch.tensor([c[1] for c in cases], dtype=torch.float64)
-    state["trial_steps"] = torch.tensor([c[2] - 1 for c in cases])
-    new, rec = rule.step(state)
+    x = torch.tensor([c[0] for c in cases], dtype=torch.float64)  # the states stepped from
+    new, rec = run_cases(rule, W, cases, step)
     level = {"sensor_uniform": 0.1, "actuator_uniform": 0.1}
     seed, ids = torch.tensor(3), torch.arange(len(cases))
 
     def at(counter):
         return torch.full_like(ids, counter)
 
-    y = noise.measure(state["x"], level, seed, ids, at(step)).numpy()
+    y = noise.measure(x, level, seed, ids, at(step)).numpy()
     gain = noise.actuate(torch.ones(len(cases), 1, dtype=torch.float64), level, seed, ids, at(step))
-    assert not np.allclose(y, state["x"].numpy()) and not torch.allclose(gain, torch.ones_like(gain))
+    assert not np.allclose(y, x.numpy()) and not torch.allclose(gain, torch.ones_like(gain))
     for i, case in enumerate(cases):
 
         def read(x, i=i):
@@ -248,9 +250,7 @@ def test_a_run_starts_from_j_at_the_sensors_reading_of_its_start():
     y = noise.measure(state["x"], level, torch.tensor(5), ids, torch.zeros_like(ids)).numpy()
     P = {k: {n: w.numpy() for n, w in v.items()} for k, v in state["params"].items()}
     for i in range(4):
-        c, a, r = P["critic"], P["actor"], P["reference"]
-        w = {"wc1": c["W1"][i].T, "wc2": c["w2"][i], "wa1": a["W1"][i].T, "wa2": a["w2"][i, 0],
-             "wr1": r["W1"][i].T, "wr2": r["w2"][i, 0]}  # fmt: skip
+        w = oracle_weights(P, i)
         assert float(state["J_prev"][i]) == pytest.approx(value_of(w, y[i]), rel=1e-9, abs=1e-12)
         assert value_of(w, y[i]) != pytest.approx(value_of(w, state["x"][i].numpy()), rel=1e-9, abs=1e-12)
 

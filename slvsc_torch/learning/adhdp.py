@@ -405,22 +405,22 @@ class ADHDP(LearningRule):
         greedy (perceptron) reading of Eq. (18) for a trial whose flips have stopped."""
         ctrl, params = self.controller, {"critic": pc, "actor": pa}
         u = ctrl.action(x, params)
-        if settled is None:
-            J_a = ctrl.J(x, u, params)
-        elif u.shape[-1] == 1:  # one actuator: masking u's path is masking J_a's, and J_a is J(x, u)
-            J_a = ctrl.J(x, u, params)
-            with torch.no_grad():
-                keep = (ctrl.J(x, -u, params) < J_a) | ~settled.view(-1, 1)
+        one = u.shape[-1] == 1  # one actuator: masking u's path is masking J_a's, and J_a is J(x, u)
+        if settled is not None and not one:
+            u = torch.where(
+                self._prefers_other(x, u.detach(), params) | ~settled.view(-1, 1, 1), u, u.detach()
+            )
+        J_a = ctrl.J(x, u, params)
+        if settled is not None and one:
+            keep = self._prefers_other(x, u.detach(), params, J_a.detach())[..., 0] | ~settled.view(-1, 1)
             J_a = torch.where(keep, J_a, J_a.detach())
-        else:
-            keep = self._prefers_other(x, u.detach(), params) | ~settled.view(-1, 1, 1)
-            J_a = ctrl.J(x, torch.where(keep, u, u.detach()), params)
         return (0.5 * J_a**2).mean(1).sum(), J_a.detach()
 
-    def _prefers_other(self, x: torch.Tensor, u: torch.Tensor, params: dict) -> torch.Tensor:
-        """``(N, *batch, m)``: whether the critic scores actuator ``i``'s other force below ``u``'s."""
+    def _prefers_other(self, x: torch.Tensor, u: torch.Tensor, params: dict, J=None) -> torch.Tensor:
+        """``(N, *batch, m)``: whether the critic scores actuator ``i``'s other force below ``u``'s;
+        ``J``: ``J(x, u)`` where the caller has it already."""
         with torch.no_grad():
-            J = self.controller.J(x, u, params)
+            J = self.controller.J(x, u, params) if J is None else J
             m = u.shape[-1]
             other = torch.eye(m, dtype=torch.bool, device=u.device)
             return torch.stack(
