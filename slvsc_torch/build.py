@@ -29,7 +29,7 @@ from slvsc_torch.control import OutputMap, SelfLearningController
 from slvsc_torch.control.controller import FrozenController
 from slvsc_torch.control.features import SPAN
 from slvsc_torch.control.learner_module import LearnerModule, model_sizes
-from slvsc_torch.control.surface import decoupling_law, surface_from_spec
+from slvsc_torch.control.surface import decoupling_law, input_scale_from_spec, surface_from_spec
 from slvsc_torch.errors import first_line, non_negative, positive
 from slvsc_torch.evaluation.protocol import EvalResult, evaluate
 from slvsc_torch.io.checkpoint import CheckpointError, load_checkpoint
@@ -254,6 +254,11 @@ def build_target(
         names = set(inspect.signature(cls).parameters)
         sizes = model_sizes(sized_by, extra_inputs)
         kwargs.update({k: v for k, v in sizes.items() if k in names and k not in entry})
+        if "scale" in names and entry.get("scale") is None:  # Si and Wang's networks on a new plant
+            try:
+                kwargs["scale"] = input_scale_from_spec(sized_by) + [1.0] * extra_inputs
+            except ValueError as exc:
+                raise ConfigError(f"{key}.{exc}") from None
         args = (n_learners,)
     try:
         # the entry's values as plain data; ``given`` (objects) reach the constructor as they are

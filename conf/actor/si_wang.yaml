@@ -8,5 +8,7 @@
 model:
   _target_: slvsc_torch.control.actor.SiWangActor
   hidden: 6
-  scale: [0.20943951023931956, 2.4, 2.0943951023931953, 1.5]  # 12 deg, 2.4 m, 120 deg/s, 1.5 m/s
+  # null: from the plant's spec (control.surface.input_scale_from_spec: each failure limit, each rate
+  # as 0.15 s of full input gives it); their cart-pole's own is conf/published/*_cartpole.yaml's
+  scale: null
 gradient: identity

@@ -8,8 +8,6 @@ own gradient, so N learners train in one tensor program with no Python loop over
 from __future__ import annotations
 
 import functools
-import importlib
-import inspect
 import warnings
 from typing import Any
 
@@ -109,20 +107,6 @@ def model_sizes(plant, extra_inputs: int = 0) -> dict[str, int]:
     feeds it ``extra_inputs`` more (``LearningRule.critic_extra_inputs``) sees that many more."""
     n = plant.n_coords
     return {"dim": n + extra_inputs, "state_dim": 2 * n + extra_inputs, "n_inputs": plant.n_inputs}
-
-
-def instantiate_model(entry: dict, plant, n_learners: int, extra_inputs: int = 0) -> LearnerModule:
-    """The model an entry (``_target_`` and arguments) names, for ``n_learners``, given the sizes its
-    constructor asks for by name (``model_sizes``). No config checks: ``build.build_target`` adds them
-    (the class's kind, one ``ConfigError`` line per mistake)."""
-    module, _, name = entry["_target_"].rpartition(".")
-    cls = getattr(importlib.import_module(module), name)
-    kwargs = {k: v for k, v in entry.items() if k != "_target_"}
-    names = set(inspect.signature(cls).parameters)
-    kwargs.update(
-        {k: v for k, v in model_sizes(plant, extra_inputs).items() if k in names and k not in entry}
-    )
-    return cls(n_learners, **kwargs)
 
 
 def renamed(old: str, new: str, base: Any) -> Any:

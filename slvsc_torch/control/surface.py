@@ -160,6 +160,39 @@ def surface_from_spec(
     return (float(c0) if isinstance(c0, (int, float)) else slopes), delta
 
 
+# Si and Wang's networks read the state divided by a scale that their paper gives for the cart-pole
+# alone: the failure limits (12 deg, 2.4 m) and 120 deg/s, 1.5 m/s for the rates, which are within 5% of
+# the rate that RATE_TIME of full force gives each coordinate in the bump test (0.143 and 0.154 s).
+RATE_TIME = 0.15
+
+
+def input_scale_from_spec(plant) -> list[float]:
+    """The divisors of Si and Wang's networks' inputs (``SiWangCritic``, ``SiWangActor``), in the
+    plant's state order: its ``input_scale`` where it has one (their cart-pole's), else each
+    coordinate's failure limit and each rate ``RATE_TIME a_i`` (``bump_acceleration``), the rate that
+    0.15 s of full input gives it. The rule gives Si and Wang's cart-pole scale within 5%. A
+    coordinate that one step does not move (a ball on a beam) takes the smallest ratio of rate to limit
+    of those it does. Raises ``ValueError`` where a coordinate has no failure limit, or none moves."""
+    if plant.input_scale is not None:
+        return [float(v) for v in plant.input_scale]
+    n = plant.n_coords
+    limits = plant.failure_limits[:n]
+    missing = [plant.state_names[i] for i, lim in enumerate(limits) if lim is None]
+    if missing:
+        raise ValueError(
+            f"scale=null needs a failure limit on every coordinate; {missing[0]!r} has none: set the "
+            "model's scale (one divisor per state)"
+        )
+    a = bump_acceleration(plant).tolist()
+    ratios = [RATE_TIME * ai / float(lim) for ai, lim in zip(a, limits, strict=True) if ai > 0.0]
+    if not ratios:
+        raise ValueError("scale=null needs a coordinate that one step of input moves: set the model's scale")
+    rates = [
+        RATE_TIME * ai if ai > 0.0 else min(ratios) * float(lim) for ai, lim in zip(a, limits, strict=True)
+    ]
+    return [float(lim) for lim in limits] + rates
+
+
 def surface_line(given: dict, tuned: bool, c0: Slopes, delta: Sequence[float]) -> str:
     """One line saying which surface a run uses and where each half came from: ``given`` is the
     config's ``surface`` before its nulls were filled, ``tuned`` whether the plant has a

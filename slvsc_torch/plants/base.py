@@ -90,7 +90,10 @@ class EulerLagrangePlant:
       (``None``: unchecked);
     - ``tuned_surface``: ``(c0, delta)``, the sliding surface (Eq. 3, 5) tuned on this plant, which
       fills ``surface.c0`` and ``surface.delta`` where a config leaves them null (``None``, the
-      default: they are derived from the spec, ``control.surface.surface_from_spec``).
+      default: they are derived from the spec, ``control.surface.surface_from_spec``);
+    - ``input_scale``: per state, the divisors of Si and Wang's networks' inputs published for this
+      plant, which fill a Si-Wang model's ``scale: null`` (``None``: derived from the spec,
+      ``control.surface.input_scale_from_spec``).
 
     Eq. (2) of the paper prints ``x2' = -D^{-1}(u + C x2 + phi)``, which contradicts Eq. (1); this
     class follows Eq. (1), ``x2' = D^{-1}(u - C x2 - phi)``.
@@ -104,6 +107,7 @@ class EulerLagrangePlant:
     init_half_width: tuple[float, ...]
     target_band: tuple[float | None, ...]
     tuned_surface: tuple[float, tuple[float, ...]] | None = None
+    input_scale: tuple[float, ...] | None = None
 
     def __init__(
         self,
@@ -174,6 +178,8 @@ class EulerLagrangePlant:
         self.input_rows = tuple(tuple(float(b) for b in row) for row in self.input_matrix.tolist())
         sizes = {"input_limits": (m, "actuator"), "failure_limits": (2 * n, "state"),
                  "init_half_width": (2 * n, "state"), "target_band": (n, "coordinate")}  # fmt: skip
+        if self.input_scale is not None and len(self.input_scale) != 2 * n:
+            raise ValueError(f"input_scale={self.input_scale!r} needs one divisor per state ({2 * n})")
         if self.tuned_surface is not None and len(self.tuned_surface[1]) != n:
             raise ValueError(f"tuned_surface={self.tuned_surface!r} needs one delta per coordinate ({n})")
         if len(self.state_names) != 2 * n:

@@ -58,6 +58,8 @@ class CartPole(EulerLagrangePlant):
     target_band = (0.1, None)  # Figure 2: |theta| within 0.1 rad; the cart position is unchecked
     # Section 5.2's c0 = 10 and delta1 = 2; the cart's delta2 = 12 instead of 24 (docs/results.md)
     tuned_surface = (10.0, (2.0, 12.0))
+    # Si and Wang's (2001) inputs' scale, from the Si lab's code: 12 deg, 2.4 m, 120 deg/s, 1.5 m/s
+    input_scale = (math.radians(12.0), 2.4, math.radians(120.0), 1.5)
 
     def __init__(
         self,
