@@ -85,3 +85,54 @@ def test_a_scale_of_the_wrong_length_or_sign_is_refused():
         SiWangCritic(1, 4, scale=[1.0, 2.0])
     with pytest.raises(ValueError, match="scale"):
         SiWangActor(1, 4, scale=[1.0, 0.0, 1.0, 1.0])
+
+
+# --- the inputs' scale on a plant (scale: null) -----------------------------------------------------
+def test_the_cart_pole_runs_on_their_scale_and_the_spec_rule_gives_it_within_5_percent():
+    """Si and Wang's scale is published for the cart-pole alone; the rule that fills ``scale: null``
+    on other plants (failure limits, and each rate as 0.15 s of full force gives it) is held to it."""
+    from slvsc_torch.build import build_controller, compose
+    from slvsc_torch.control.surface import input_scale_from_spec
+    from slvsc_torch.plants import CartPole
+
+    for rule in ("si_wang", "grhdp"):
+        ctrl = build_controller(compose([f"rule={rule}"]), n_learners=1)
+        assert ctrl.actor.divisor.tolist() == SCALE
+        assert ctrl.critic.divisor.tolist() == SCALE + [1.0] * (rule == "grhdp")  # s unscaled
+    plant = CartPole()
+    plant.input_scale = None  # as a plant without a published scale
+    derived = input_scale_from_spec(plant)
+    assert derived[:2] == SCALE[:2]  # the failure limits, 12 deg and 2.4 m
+    # by hand: 10 N on the Barto cart-pole at rest moves the pole at 14.63 rad/s^2, the cart at 9.76
+    # m/s^2; 0.15 s of it gives 2.195 rad/s and 1.463 m/s against their 120 deg/s and 1.5 m/s
+    np.testing.assert_allclose(derived[2:], [0.15 * 14.634, 0.15 * 9.756], rtol=1e-3)
+    assert all(abs(d / s - 1.0) < 0.05 for d, s in zip(derived, SCALE, strict=True))
+
+
+def test_on_a_plant_without_a_published_scale_each_rate_is_the_full_inputs_in_0_15_s():
+    """The ball on a beam: the torque does not move the ball in one step, so the ball's rate takes the
+    beam's ratio of rate to limit; the rest as the rule says (docs/literature.md)."""
+    import sys
+    from pathlib import Path
+
+    from slvsc_torch.build import build_controller, compose
+
+    suite = Path(__file__).resolve().parents[1] / "scripts" / "suite"
+    sys.path.insert(0, str(suite))
+    try:
+        cfg = compose([f"hydra.searchpath=[file://{suite / 'conf'}]", "plant=ball_beam", "rule=si_wang"])
+        d = build_controller(cfg, n_learners=1).actor.divisor.tolist()
+    finally:
+        sys.path.remove(str(suite))
+    # limits 0.5 m (ball) and 0.5 rad (beam); 1 N m turns the beam at 20 rad/s^2: 3.0 rad/s in 0.15 s
+    np.testing.assert_allclose(d, [0.5, 0.5, 3.0, 3.0], rtol=1e-3)
+
+
+def test_a_plant_coordinate_without_a_failure_limit_is_refused_in_one_line_naming_the_scale():
+    from slvsc_torch.build import compose
+    from slvsc_torch.errors import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        compose(["rule=si_wang", "plant=acrobot", "+plant.failure_limits=[0.5,null,null,null]"])
+    msg = str(info.value)
+    assert msg.startswith("critic.model.scale=null needs a failure limit") and "\n" not in msg
