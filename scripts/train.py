@@ -22,7 +22,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from slvsc_torch.build import start_words, validate
+from slvsc_torch.build import scale_words, start_words, validate
 from slvsc_torch.cli import check_parallel_threads, explicit_override_keys, fail, run_summary
 from slvsc_torch.config import RESUMABLE, ConfigError, check_compatible, merge_overrides, target_class
 from slvsc_torch.control.surface import surface_line
@@ -45,7 +45,9 @@ def main(cfg: DictConfig) -> float:
             conf = validate(merged)
             check_compatible(saved, merged, conf.resume)
         tuned = target_class("plant", conf.plant).tuned_surface is not None
-        line = surface_line(composed["surface"], tuned, conf.surface.c0, conf.surface.delta)
+        line = scale_words(conf) or surface_line(
+            composed["surface"], tuned, conf.surface.c0, conf.surface.delta
+        )
         print(f"{line}; {start_words(conf)}", file=sys.stderr)
         metrics = train(conf, out_dir)
     except (ConfigError, CheckpointError) as exc:

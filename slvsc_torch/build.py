@@ -354,6 +354,27 @@ def start_words(cfg: Config) -> str:
     return "action model from a random draw"
 
 
+def scale_words(cfg: Config) -> str | None:
+    """What Si and Wang's networks read (``x / scale``, not the surface) and where the scale came
+    from, for the run's first line; None for models that read the surface."""
+    plant = build_target("plant", cfg.plant)
+    key, model = (
+        ("actor.model", cfg.actor.model)
+        if cfg.actor.model is not None
+        else ("critic.model", cfg.critic.model)
+    )
+    divisor = getattr(build_target(key, model, plant, 1), "divisor", None)
+    if divisor is None:
+        return None
+    if model.get("scale") is not None:
+        why = "set in the config"
+    elif plant.input_scale is not None:
+        why = "the plant's input_scale"
+    else:
+        why = "from the plant's spec and a bump test (slvsc_torch/control/surface.py)"
+    return "inputs: x / [" + ", ".join(f"{v:.4g}" for v in divisor.tolist()) + f"] ({why})"
+
+
 def build_rule(cfg: Config, plant: EulerLagrangePlant, controller: SelfLearningController) -> LearningRule:
     """The learning rule of ``cfg.rule`` (a ``_target_`` entry, ``conf/rule/``) for ``controller``."""
     settings = rule_settings(cfg)

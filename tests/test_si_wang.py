@@ -136,3 +136,18 @@ def test_a_plant_coordinate_without_a_failure_limit_is_refused_in_one_line_namin
         compose(["rule=si_wang", "plant=acrobot", "+plant.failure_limits=[0.5,null,null,null]"])
     msg = str(info.value)
     assert msg.startswith("critic.model.scale=null needs a failure limit") and "\n" not in msg
+
+
+def test_a_run_of_their_networks_says_what_scale_they_read_and_where_it_came_from():
+    from slvsc_torch.build import compose, scale_words
+
+    assert (
+        scale_words(compose(["rule=si_wang"]))
+        == "inputs: x / [0.2094, 2.4, 2.094, 1.5] (the plant's input_scale)"
+    )
+    assert scale_words(compose(["rule=si_wang", "plant=acrobot"])).endswith(
+        "(from the plant's spec and a bump test (slvsc_torch/control/surface.py))"
+    )
+    given = ["rule=si_wang", "plant=acrobot", "critic.model.scale=[1,1,1,1]", "actor.model.scale=[1,2,1,1]"]
+    assert scale_words(compose(given)) == "inputs: x / [1, 2, 1, 1] (set in the config)"
+    assert scale_words(compose([])) is None  # the default's models read the surface: its own line
