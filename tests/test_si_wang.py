@@ -136,6 +136,31 @@ def test_a_plant_coordinate_without_a_failure_limit_is_refused_in_one_line_namin
         compose(["rule=si_wang", "plant=acrobot", "+plant.failure_limits=[0.5,null,null,null]"])
     msg = str(info.value)
     assert msg.startswith("critic.model.scale=null needs a failure limit") and "\n" not in msg
+    assert msg.endswith("'theta2' has none: set the model's scale (one divisor per state)")
+
+
+def test_a_slow_coordinate_keeps_its_own_rate_and_a_plant_that_no_input_moves_is_refused():
+    from slvsc_torch.control.surface import input_scale_from_spec
+    from slvsc_torch.plants import CartPole
+
+    # by hand, the Barto cart-pole at rest with a 20-kg cart: M = 20.1 kg, theta'' = -(F / M) / (l (4/3
+    # - m / M)) = -0.74905 rad/s^2 and y'' = (F - m l theta'') / M = 0.49938 m/s^2 for F = 10 N: both
+    # below 1, each still its own rate
+    heavy = CartPole(m_c=20.0)
+    heavy.input_scale = None
+    np.testing.assert_allclose(input_scale_from_spec(heavy)[2:], [0.15 * 0.74905, 0.15 * 0.49938], rtol=1e-4)
+
+    class Unmoved(CartPole):
+        input_scale = None
+
+        def step(self, x, u):
+            return x
+
+    with pytest.raises(ValueError) as info:
+        input_scale_from_spec(Unmoved())
+    assert (
+        str(info.value) == "scale=null needs a coordinate that one step of input moves: set the model's scale"
+    )
 
 
 def test_a_run_of_their_networks_says_what_scale_they_read_and_where_it_came_from():
