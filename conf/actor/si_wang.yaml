@@ -8,7 +8,7 @@
 model:
   _target_: slvsc_torch.control.actor.SiWangActor
   hidden: 6
-  # null: from the plant's spec (control.surface.input_scale_from_spec: each failure limit, each rate
-  # as 0.15 s of full input gives it); their cart-pole's own is conf/published/*_cartpole.yaml's
+  # null: the plant's input_scale (their cart-pole's: CartPole.input_scale), else from its spec
+  # (control.surface.input_scale_from_spec: each failure limit, each rate as 0.15 s of full input gives it)
   scale: null
 gradient: identity

@@ -4,7 +4,8 @@
 # +/-0.1 deg and theta' in +/-0.5 deg/s, the cart at rest; success is one trial of 6000 steps (Si and
 # Wang's criteria, "the same" in their words) within 1000 trials, no cap on plant time. They give no
 # network sizes for the cart-pole: 6 hidden units each, as Si and Wang's cart-pole networks (reference
-# 5-6-1, critic 6-6-1, action 4-6-1), on Si and Wang's input scaling (the plant's input_scale; s, in (-1, 1), unscaled).
+# 5-6-1, critic 6-6-1, action 4-6-1), on Si and Wang's input scaling (CartPole.input_scale; s, in
+# (-1, 1), unscaled).
 plant:
   integrator: rk4
   # theta within +/-0.1 deg, theta' within +/-0.5 deg/s (rad, rad/s), the cart at rest
