@@ -268,6 +268,8 @@ def build_target(
         while cause.__cause__ is not None:
             cause = cause.__cause__
         reason = first_line(cause)
+        if reason.startswith(f"{key}="):  # the constructor's line names its entry already
+            raise ConfigError(reason) from None
         unexpected = re.search(r"unexpected keyword argument '(\w+)'", reason)
         if unexpected:
             params = inspect.signature(cls).parameters.values()

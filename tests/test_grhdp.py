@@ -455,7 +455,9 @@ def test_every_rule_setting_is_range_checked_at_compose_with_one_line_naming_it(
 
 def test_the_rule_refuses_a_plant_with_more_than_one_actuator_and_an_unknown_field_by_name():
     scales = ["critic.model.scale=[1.0,1.0,1.0,1.0,1.0]", "actor.model.scale=[1.0,1.0,1.0,1.0]"]
-    with pytest.raises(ConfigError, match="rule=grhdp is written for one actuator"):
+    with pytest.raises(
+        ConfigError, match="^rule=grhdp is written for one actuator; TwoLinkArm has 2 actuators$"
+    ):
         make_rule(1, "plant=two_link_arm", *scales)  # two torques
     with pytest.raises(ConfigError, match=r"rule\.bogus'; rule=grhdp takes"):
         compose(["rule=grhdp", "+rule.bogus=1"])

@@ -294,6 +294,12 @@ def test_every_rule_setting_is_range_checked_at_compose_with_one_line_naming_it(
     assert field in str(info.value) and "\n" not in str(info.value)
 
 
+def test_a_plant_with_two_actuators_is_refused_in_one_line_that_says_how_many_it_has():
+    with pytest.raises(ConfigError) as info:
+        make_rule(1, "plant=two_link_arm")
+    assert str(info.value) == "rule=si_wang is written for one actuator; TwoLinkArm has 2 actuators"
+
+
 @pytest.mark.parametrize("plant", ["cartpole", "triple_link_cartpole"])
 @pytest.mark.parametrize("rule_name", ["si_wang", "grhdp"])  # GrHDP shares this protocol
 def test_train_runs_the_rule_on_their_protocol(tmp_path, rule_name, plant):

@@ -170,7 +170,10 @@ class GrHDP(LearningRule):
                 "(conf/rule/grhdp.yaml selects them)"
             )
         if controller.n_inputs != 1:
-            raise ValueError("rule=grhdp is written for one actuator (the cart-pole's force)")
+            raise ValueError(
+                f"rule=grhdp is written for one actuator; {type(plant).__name__} has "
+                f"{controller.n_inputs} actuators"
+            )
         scale = list(actor.hparams["scale"])
         if list(critic.hparams["scale"]) != [*scale, 1.0]:
             raise ValueError(

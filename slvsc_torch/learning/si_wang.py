@@ -378,7 +378,10 @@ class SiWang(LearningRule):
         if controller.critic.hparams["scale"] != controller.actor.hparams["scale"]:
             raise ValueError("rule=si_wang takes one input scaling: critic.model.scale = actor.model.scale")
         if controller.n_inputs != 1:
-            raise ValueError("rule=si_wang is written for one actuator (the cart-pole's force)")
+            raise ValueError(
+                f"rule=si_wang is written for one actuator; {type(plant).__name__} has "
+                f"{controller.n_inputs} actuators"
+            )
         self.controller, self.plant, self.settings = controller, plant, settings
         self.seed, self.dtype = int(seed), dtype
         self.device = controller.device
