@@ -71,6 +71,7 @@ from slvsc_torch.learning.si_wang import (
     fresh_starts,
     inner_cycles,
     noise_levels,
+    one_actuator,
     reading,
     redraw_due,
     settings_of,
@@ -169,11 +170,7 @@ class GrHDP(LearningRule):
                 "rule=grhdp needs critic.model SiWangCritic and actor.model SiWangActor "
                 "(conf/rule/grhdp.yaml selects them)"
             )
-        if controller.n_inputs != 1:
-            raise ValueError(
-                f"rule=grhdp is written for one actuator; {type(plant).__name__} has "
-                f"{controller.n_inputs} actuators"
-            )
+        one_actuator("grhdp", plant, controller)
         scale = list(actor.hparams["scale"])
         if list(critic.hparams["scale"]) != [*scale, 1.0]:
             raise ValueError(

@@ -99,6 +99,16 @@ class SiWangSettings:
         )  # fmt: skip
 
 
+def one_actuator(rule: str, plant, controller) -> None:
+    """Refuses, in one line, a plant whose actuators are not one: Si and Wang's rule and GrHDP are
+    written for one force."""
+    if controller.n_inputs != 1:
+        raise ValueError(
+            f"rule={rule} is written for one actuator; {type(plant).__name__} has "
+            f"{controller.n_inputs} actuators"
+        )
+
+
 def check_ranges(st: Any, positives: tuple[str, ...], ranges: tuple[tuple[str, int, int], ...]) -> None:
     """The range rules that ``SiWangSettings`` and ``GrHDPSettings`` share, each a ``ConfigError`` line
     naming ``rule.<field>``: ``output`` one of ``OUTPUTS``, ``alpha`` in (0, 1],
@@ -377,11 +387,7 @@ class SiWang(LearningRule):
             )
         if controller.critic.hparams["scale"] != controller.actor.hparams["scale"]:
             raise ValueError("rule=si_wang takes one input scaling: critic.model.scale = actor.model.scale")
-        if controller.n_inputs != 1:
-            raise ValueError(
-                f"rule=si_wang is written for one actuator; {type(plant).__name__} has "
-                f"{controller.n_inputs} actuators"
-            )
+        one_actuator("si_wang", plant, controller)
         self.controller, self.plant, self.settings = controller, plant, settings
         self.seed, self.dtype = int(seed), dtype
         self.device = controller.device
