@@ -109,21 +109,17 @@ def test_the_cart_pole_runs_on_their_scale_and_the_spec_rule_gives_it_within_5_p
     assert all(abs(d / s - 1.0) < 0.05 for d, s in zip(derived, SCALE, strict=True))
 
 
-def test_on_a_plant_without_a_published_scale_each_rate_is_the_full_inputs_in_0_15_s():
+def test_on_a_plant_without_a_published_scale_each_rate_is_the_full_inputs_in_0_15_s(monkeypatch):
     """The ball on a beam: the torque does not move the ball in one step, so the ball's rate takes the
     beam's ratio of rate to limit; the rest as the rule says (docs/literature.md)."""
-    import sys
     from pathlib import Path
 
     from slvsc_torch.build import build_controller, compose
 
     suite = Path(__file__).resolve().parents[1] / "scripts" / "suite"
-    sys.path.insert(0, str(suite))
-    try:
-        cfg = compose([f"hydra.searchpath=[file://{suite / 'conf'}]", "plant=ball_beam", "rule=si_wang"])
-        d = build_controller(cfg, n_learners=1).actor.divisor.tolist()
-    finally:
-        sys.path.remove(str(suite))
+    monkeypatch.syspath_prepend(str(suite))  # as tests/test_suite_plants.py selects the suite's plants
+    cfg = compose([f"hydra.searchpath=[file://{suite / 'conf'}]", "plant=ball_beam", "rule=si_wang"])
+    d = build_controller(cfg, n_learners=1).actor.divisor.tolist()
     # limits 0.5 m (ball) and 0.5 rad (beam); 1 N m turns the beam at 20 rad/s^2: 3.0 rad/s in 0.15 s
     np.testing.assert_allclose(d, [0.5, 0.5, 3.0, 3.0], rtol=1e-3)
 
