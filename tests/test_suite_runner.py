@@ -36,12 +36,30 @@ def test_a_users_plant_joins_through_config_dir_and_a_broken_one_fails_alone(tmp
     (tmp_path / "plant" / "two_masses.yaml").write_text("_target_: my_plants.TwoMasses\n")
     (tmp_path / "plant" / "broken.yaml").write_text("_target_: my_plants.NoSuchPlant\n")
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
-    argv = ["--config-dir", str(tmp_path), "--plants", "broken,two_masses", *FAST, *SHORT_EVAL]
+    out = tmp_path / "suite.json"
+    argv = [
+        "--config-dir",
+        str(tmp_path),
+        "--plants",
+        "broken,two_masses",
+        "--out",
+        str(out),
+        *FAST,
+        *SHORT_EVAL,
+    ]
     assert run.main(argv) == 1
     captured = capsys.readouterr()
     assert "| broken | error |" in captured.out and "| two_masses | yes |" in captured.out
     assert "summary at 0.4 s over 1 held plants" in captured.out
     assert "error: broken: train.py" in captured.err and "cannot be imported" in captured.err
+    # each learning run's folder is kept beside --out (the broken plant's too), the 0.4-s run resumed
+    # from the 0.2-s one
+    assert [p.name for p in sorted((tmp_path / "suite_runs").iterdir())] == [
+        "broken_3_0.2",
+        "two_masses_3_0.2",
+        "two_masses_3_0.4",
+    ]
+    assert (tmp_path / "suite_runs" / "two_masses_3_0.4" / "metrics.json").is_file()
 
 
 def test_a_plant_outside_the_suite_is_refused_with_the_allowed_names(capsys):

@@ -12,17 +12,21 @@ and the learner's success after ``--times`` seconds of learning (one run, resume
 at each later time, so the 120-s figure is the 30-s run carried on). A plant that the bang-bang LQR
 does not hold from every start is marked ``no`` and, unless ``--all``, not learned on nor counted in
 the summary line (the worst plant and the mean over the counted ones). ``OVERRIDE``s (Hydra's
-``key=value``) go to every learning run: the configuration under test.
+``key=value``) go to every learning run: the configuration under test. With ``--out suite.json`` the
+rows are written there as they end and each learning run's folder (its ``metrics.json`` and
+checkpoint) is kept in ``suite_runs/PLANT_SEED_TIME/``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import subprocess
 import sys
 import tempfile
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 
@@ -126,6 +130,18 @@ def columns_of(plant: str, seed: int, args, overrides: list[str], work: Path, ro
     return row
 
 
+@contextlib.contextmanager
+def run_folder(out: Path | None) -> Iterator[Path]:
+    """Where the learning runs go: ``OUT_runs/`` beside ``--out`` (kept), else a temporary folder."""
+    if out is None:
+        with tempfile.TemporaryDirectory(prefix="suite_") as tmp:
+            yield Path(tmp)
+    else:
+        folder = out.with_name(f"{out.stem}_runs")
+        folder.mkdir(parents=True, exist_ok=True)
+        yield folder
+
+
 def tuple_key(key: str) -> tuple[str, int]:
     plant, _, seed = key.rpartition("/")
     return plant, int(seed)
@@ -151,7 +167,10 @@ def parse(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--all", action="store_true", help="also learn on plants no model-based law holds")
     ap.add_argument("--no-baselines", action="store_true", help="skip the LQR and learning-off columns")
     ap.add_argument(
-        "--out", type=Path, default=None, help="write each row here as it ends (JSON); a rerun keeps them"
+        "--out",
+        type=Path,
+        default=None,
+        help="write each row here as it ends (JSON), the runs' folders in OUT_runs/; a rerun keeps them",
     )
     ap.add_argument(
         "--config-dir",
@@ -212,8 +231,10 @@ def main(argv: list[str] | None = None) -> int:
         if {k: saved.get(k) for k in setup} == setup:
             rows = {tuple_key(k): v for k, v in saved.get("rows", {}).items() if "error" not in v}
     todo = [(p, s) for p in plants for s in seeds if (p, s) not in rows]
-    with tempfile.TemporaryDirectory(prefix="suite_") as tmp, ThreadPoolExecutor(args.jobs) as pool:
-        jobs = {pool.submit(plant_seed, p, s, args, args.overrides, Path(tmp)): (p, s) for p, s in todo}
+    # the learning runs' folders (metrics.json, checkpoints) are kept beside --out, in OUT_runs/
+    # (a temporary folder without --out)
+    with run_folder(args.out) as work, ThreadPoolExecutor(args.jobs) as pool:
+        jobs = {pool.submit(plant_seed, p, s, args, args.overrides, work): (p, s) for p, s in todo}
         for job in as_completed(jobs):
             rows[jobs[job]] = job.result()
             if args.out is not None:
