@@ -231,8 +231,6 @@ def main(argv: list[str] | None = None) -> int:
         if {k: saved.get(k) for k in setup} == setup:
             rows = {tuple_key(k): v for k, v in saved.get("rows", {}).items() if "error" not in v}
     todo = [(p, s) for p in plants for s in seeds if (p, s) not in rows]
-    # the learning runs' folders (metrics.json, checkpoints) are kept beside --out, in OUT_runs/
-    # (a temporary folder without --out)
     with run_folder(args.out) as work, ThreadPoolExecutor(args.jobs) as pool:
         jobs = {pool.submit(plant_seed, p, s, args, args.overrides, work): (p, s) for p, s in todo}
         for job in as_completed(jobs):
